@@ -270,15 +270,14 @@ def _fmt(p: np.ndarray) -> str:
     return f"{p[0]:.6g}, {p[1]:.6g}"
 
 
-def _validate(
-    outer: np.ndarray, holes: list[np.ndarray]
-) -> tuple[np.ndarray, list[np.ndarray]]:
+def _validate(outer: np.ndarray, holes: list[np.ndarray]) -> tuple[np.ndarray, list[np.ndarray]]:
     rings = [("outer ring", outer)] + [(f"hole {k}", h) for k, h in enumerate(holes)]
     for what, ring in rings:
         if len(_repeated_pairs(ring)):
             i, j = _repeated_pairs(ring)[0]
-            raise DomainError(f"{what} visits the same point twice (points {i} and {j}: "
-                              f"{_fmt(ring[i])})")
+            raise DomainError(
+                f"{what} visits the same point twice (points {i} and {j}: {_fmt(ring[i])})"
+            )
         crossings = geometry.ring_self_crossings(ring)
         if crossings:
             i, j = crossings[0]
@@ -306,9 +305,10 @@ def _validate(
             other = holes[m]
             if geometry.ring_crossings(hole, other):
                 raise DomainError(f"holes {m} and {k} cross or touch")
-            if geometry.points_in_ring(hole[:1], other)[0] or geometry.points_in_ring(
-                other[:1], hole
-            )[0]:
+            if (
+                geometry.points_in_ring(hole[:1], other)[0]
+                or geometry.points_in_ring(other[:1], hole)[0]
+            ):
                 raise DomainError(f"holes {m} and {k} overlap (one lies inside the other)")
     return outer, holes
 

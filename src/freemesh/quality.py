@@ -15,7 +15,7 @@ INVALID_REWARD = -0.1
 
 
 def edge_quality(quads: np.ndarray) -> np.ndarray:
-    """``q^e`` of eq. 15: geometric mean over the four edges of ``min(l, sqrt(A)) / max(l, sqrt(A))``.
+    """``q^e`` of eq. 15: geometric mean over the edges of ``min(l, sqrt(A)) / max(l, sqrt(A))``.
 
     The exponent ``sign(sqrt(A) - l_j)`` of eq. 15 flips each ratio so that it is at most 1.
     """

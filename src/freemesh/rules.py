@@ -1,0 +1,358 @@
+"""The primitive element extraction rules (Fig. 2, Fig. 18) and element validity (Fig. 13).
+
+Every rule builds one quad at a reference vertex ``P_0`` of the front. The corners are listed
+counter-clockwise, which — because the front is walked counter-clockwise with the region on its
+left — is the front order followed by the new corners:
+
+=====================  ============================  =======================================
+rule                   quad (CCW)                    new vertices
+=====================  ============================  =======================================
+``ADD_VERTEX`` (0)     ``P_l1, P_0, P_r1, P``        one (Fig. 2b)
+``CLOSE_RIGHT`` (1)    ``P_l1, P_0, P_r1, P_r2``     none: the edge ``P_r2 P_l1`` (Fig. 2c)
+``CLOSE_LEFT`` (2)     ``P_l2, P_l1, P_0, P_r1``     none: the edge ``P_r1 P_l2`` (Fig. 2c)
+``ADD_TWO`` (3)        ``P_0, P_r1, P, P + P_0-P_r1``two, a parallelogram on ``P_0 P_r1``
+=====================  ============================  =======================================
+
+``ADD_TWO`` is the rule of Fig. 2a that the paper left out ("will be implemented in the next
+version"); its one predicted point ``P`` is the corner next to ``P_r1``. A new point that lands
+close to an existing front vertex snaps to it; the element then touches the front away from its
+chain and the region splits into two loops (see :meth:`freemesh.front.Front.cut`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+
+from freemesh import geometry
+from freemesh.front import Front, Vertex
+from freemesh.quality import boundary_quality, element_quality
+
+
+class Rule(IntEnum):
+    ADD_VERTEX = 0
+    CLOSE_RIGHT = 1
+    CLOSE_LEFT = 2
+    ADD_TWO = 3
+
+
+#: (vertices of the chain before P_0, after P_0) for each rule.
+CHAIN = {
+    Rule.ADD_VERTEX: (1, 1),
+    Rule.CLOSE_RIGHT: (1, 2),
+    Rule.CLOSE_LEFT: (2, 1),
+    Rule.ADD_TWO: (0, 1),
+}
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Validity thresholds, relative to the local size ``L`` (mean length of the chain's edges).
+
+    ``min_corner_deg``: every corner of the quad strictly between this and ``180 - this``.
+    ``min_gap``: new points keep this distance (times ``L``) from the remaining front, and new
+    edges keep it from front vertices — closer leaves a sliver (Fig. 13, "too close").
+    ``snap``: a new point this close (times ``L``) to a front vertex uses that vertex instead.
+    """
+
+    min_corner_deg: float = 2.0
+    min_gap: float = 0.15
+    snap: float = 0.2
+
+    @property
+    def min_corner_sine(self) -> float:
+        return math.sin(math.radians(self.min_corner_deg))
+
+
+DEFAULT_TOLERANCES = Tolerances()
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A proposed quad: where it attaches to the front and its corner coordinates (CCW)."""
+
+    rule: Rule
+    vertex: Vertex
+    chain_before: int
+    chain_after: int
+    #: The corners after the chain, in CCW order: a node id (existing vertex) or None (new).
+    other_ids: tuple[int | None, ...]
+    quad: np.ndarray  # (4, 2), CCW
+    local_size: float
+
+    @property
+    def chain_length(self) -> int:
+        return self.chain_before + self.chain_after + 1
+
+    @property
+    def new_points(self) -> np.ndarray:
+        k = self.chain_length
+        return np.array([self.quad[k + j] for j, o in enumerate(self.other_ids) if o is None])
+
+
+@dataclass(frozen=True)
+class Validity:
+    ok: bool
+    reason: str = ""
+
+
+VALID = Validity(True)
+
+
+def propose(
+    front: Front,
+    vertex: Vertex,
+    rule: Rule,
+    point: np.ndarray | None = None,
+    tolerances: Tolerances = DEFAULT_TOLERANCES,
+) -> Candidate:
+    """Build the quad of ``rule`` at ``vertex``; ``point`` (global coordinates) for rules 0 and 3.
+
+    New points within ``tolerances.snap * L`` of a front vertex of the same loop (not on the
+    chain, visited once) snap to that vertex.
+    """
+    rule = Rule(rule)
+    before, after = CHAIN[rule]
+    k, i = vertex
+    lp = front.loops[k]
+    n = len(lp)
+    chain_pos = [(i - before + j) % n for j in range(before + after + 1)]
+    chain = lp.pts[chain_pos]
+    size = float(np.mean(np.linalg.norm(np.diff(chain, axis=0), axis=1)))
+    if rule in (Rule.CLOSE_RIGHT, Rule.CLOSE_LEFT):
+        return Candidate(rule, vertex, before, after, (), chain.copy(), size)
+    if point is None:
+        raise ValueError(f"rule {rule.name} needs a point")
+    p = np.asarray(point, dtype=np.float64).reshape(2)
+    news = [p] if rule is Rule.ADD_VERTEX else [p, p + (chain[0] - chain[1])]
+    ids: list[int | None] = []
+    corners = []
+    for q in news:
+        snapped = _snap_target(front, vertex, chain_pos, q, tolerances.snap * size)
+        ids.append(snapped)
+        corners.append(front.node(snapped).copy() if snapped is not None else q)
+    quad = np.vstack([chain, *corners])
+    return Candidate(rule, vertex, before, after, tuple(ids), quad, size)
+
+
+def _snap_target(
+    front: Front, vertex: Vertex, chain_pos: list[int], q: np.ndarray, tol: float
+) -> int | None:
+    lp = front.loops[vertex[0]]
+    d = np.hypot(lp.pts[:, 0] - q[0], lp.pts[:, 1] - q[1])
+    d[chain_pos] = np.inf
+    j = int(np.argmin(d))
+    if d[j] > tol:
+        return None
+    node = int(lp.ids[j])
+    if np.count_nonzero(lp.ids == node) != 1:
+        return None  # a node visited twice (cut line): its corner would be ambiguous
+    return node
+
+
+def check(front: Front, cand: Candidate, tolerances: Tolerances = DEFAULT_TOLERANCES) -> Validity:
+    """Whether the candidate quad can be cut off (Fig. 13): the reasons, cheapest test first.
+
+    1. the quad is strictly convex and counter-clockwise (every corner within
+       ``(min_corner, 180 - min_corner)``);
+    2. at every existing corner where new edges meet the front, the quad fits inside the front's
+       corner there, i.e. leaves into the region (a point *outside the remaining region*);
+    3. no new edge crosses the front;
+    4. new points keep ``min_gap * L`` from the rest of the front and front vertices keep it from
+       new edges (so nothing touches, and no sliver is left);
+    5. every loop that would remain has an even number of edges (else it has no quad mesh).
+
+    Together 2-4 imply the quad lies inside the region, hence overlaps no earlier element: a front
+    vertex inside the quad would need a front edge entering it, which must cross or touch a new
+    edge (the front is simple and leaves shared corners outside the quad, tests 2 and the
+    snapped-corner test).
+    """
+    q = cand.quad
+    k, i = cand.vertex
+    lp = front.loops[k]
+    n = len(lp)
+    if cand.chain_length > n:
+        return Validity(False, "front too short for the rule")
+    # 1. convexity, with plain floats: four corners are cheaper without numpy.
+    sine_min = tolerances.min_corner_sine
+    e = [(q[(j + 1) % 4, 0] - q[j, 0], q[(j + 1) % 4, 1] - q[j, 1]) for j in range(4)]
+    for j in range(4):
+        u, w = e[j - 1], e[j]
+        cr = u[0] * w[1] - u[1] * w[0]
+        lu = math.hypot(*u)
+        lw = math.hypot(*w)
+        if lu == 0.0 or lw == 0.0 or cr <= sine_min * lu * lw:
+            return Validity(False, "element not strictly convex")
+    # 2. the quad leaves each junction into the region.
+    start = (i - cand.chain_before) % n
+    last = (start + cand.chain_length - 1) % n
+    if n > cand.chain_length or cand.other_ids:
+        if not _fits_corner(lp, start, q[0], q[-1]) or not _fits_corner(
+            lp, last, q[cand.chain_length - 1], q[cand.chain_length % 4]
+        ):
+            return Validity(False, "new point outside the remaining region")
+    if n == cand.chain_length and not cand.other_ids:
+        return VALID  # the loop itself is the quad: nothing else to hit
+    # 3-4. new edges against the rest of the loop, prefiltered by bounding box.
+    gap = tolerances.min_gap * cand.local_size
+    lo = q.min(axis=0) - gap
+    hi = q.max(axis=0) + gap
+    emin, emax = lp.emin, lp.emax
+    mask = (emin[:, 0] <= hi[0]) & (emax[:, 0] >= lo[0]) & (emin[:, 1] <= hi[1])
+    mask &= emax[:, 1] >= lo[1]
+    chain_len = cand.chain_length
+    # Chain edges are removed by the cut and cannot be hit.
+    for j in range(chain_len - 1):
+        mask[(start + j) % n] = False
+    idx = np.flatnonzero(mask)
+    chain_ids = [int(lp.ids[(start + j) % n]) for j in range(chain_len)]
+    corner_ids = [
+        *chain_ids,
+        *(o if o is not None else -1 - j for j, o in enumerate(cand.other_ids)),
+    ]
+    for j, o in enumerate(cand.other_ids):
+        if o is not None and not _fits_snapped_corner(lp, o, q, chain_len + j):
+            return Validity(False, "element overlaps the front at a shared vertex")
+    if len(idx):
+        reason = _clearance(lp, idx, q, corner_ids, chain_len, cand.other_ids, gap)
+        if reason:
+            return Validity(False, reason)
+    return _parity(front, cand)
+
+
+def _clearance(
+    lp, idx: np.ndarray, q: np.ndarray, corner_ids: list[int], chain_len: int, other_ids, gap
+) -> str:
+    """Tests 3-4 of :func:`check` on the few front edges ``idx`` near the quad.
+
+    The bounding-box prefilter leaves a handful of edges (typically 1-4), so plain floats beat
+    numpy's per-call overhead here; the O(n) part of the check is the vectorised prefilter.
+    """
+    n = len(lp)
+    ids = lp.ids
+    ax_l, ay_l = lp.pts[idx, 0].tolist(), lp.pts[idx, 1].tolist()
+    bx_l, by_l = lp.nxt[idx, 0].tolist(), lp.nxt[idx, 1].tolist()
+    ida_l = ids[idx].tolist()
+    idb_l = ids[(idx + 1) % n].tolist()
+    qx, qy = q[:, 0].tolist(), q[:, 1].tolist()
+    gap2 = gap * gap
+    corners = set(corner_ids)
+    new_pos = [chain_len + j for j, o in enumerate(other_ids) if o is None]
+    edges = list(zip(ax_l, ay_l, bx_l, by_l, ida_l, idb_l, strict=True))
+    # New edges run from the last chain vertex through the other corners back to the first.
+    for j in range(chain_len - 1, 4):
+        j2 = (j + 1) % 4
+        px, py, rx, ry = qx[j], qy[j], qx[j2], qy[j2]
+        pid, rid = corner_ids[j], corner_ids[j2]
+        ux, uy = rx - px, ry - py
+        ulen2 = ux * ux + uy * uy
+        for ax, ay, bx, by, ia, ib in edges:
+            if ia == pid or ia == rid or ib == pid or ib == rid:
+                continue
+            dxa, dya = ax - px, ay - py
+            o1 = ux * dya - uy * dxa
+            o2 = ux * (by - py) - uy * (bx - px)
+            if (o1 < 0.0 < o2) or (o2 < 0.0 < o1):
+                vx, vy = bx - ax, by - ay
+                o3 = vy * dxa - vx * dya
+                o4 = vx * (ry - ay) - vy * (rx - ax)
+                if (o3 < 0.0 < o4) or (o4 < 0.0 < o3):
+                    return "element edge crosses the front"
+            if ia not in corners:
+                t = min(max((dxa * ux + dya * uy) / ulen2, 0.0), 1.0)
+                ex, ey = dxa - t * ux, dya - t * uy
+                if ex * ex + ey * ey < gap2:
+                    return "new edge too close to the front"
+    for j in new_pos:
+        px, py = qx[j], qy[j]
+        for ax, ay, bx, by, _, _ in edges:
+            vx, vy = bx - ax, by - ay
+            vlen2 = vx * vx + vy * vy
+            dxa, dya = px - ax, py - ay
+            t = min(max((dxa * vx + dya * vy) / vlen2, 0.0), 1.0) if vlen2 > 0.0 else 0.0
+            ex, ey = dxa - t * vx, dya - t * vy
+            if ex * ex + ey * ey < gap2:
+                return "new point too close to the front"
+    return ""
+
+
+def _fits_snapped_corner(lp, node: int, q: np.ndarray, corner: int) -> bool:
+    """A quad corner placed on an existing front vertex must fit inside that vertex's corner."""
+    pos = int(np.flatnonzero(lp.ids == node)[0])
+    n = len(lp)
+    p = lp.pts[pos]
+    a = lp.pts[(pos + 1) % n] - p
+    width = float(lp.angles[pos])
+    phis = []
+    for d in (q[(corner + 1) % 4] - p, q[corner - 1] - p):
+        phi = math.atan2(a[0] * d[1] - a[1] * d[0], a[0] * d[0] + a[1] * d[1])
+        phis.append(phi + geometry.TWO_PI if phi <= 0.0 else phi)
+    return 0.0 < phis[0] < phis[1] < width
+
+
+def _fits_corner(lp, pos: int, p: np.ndarray, toward_new: np.ndarray) -> bool:
+    """At a junction, does the quad's new edge leave front vertex ``pos`` into the region?
+
+    The front corner sweeps counter-clockwise from the edge to the next vertex to the edge to the
+    previous one; one quad edge runs along the chain (a front edge), so the quad fits the corner
+    exactly when its other edge, towards ``toward_new``, points strictly inside the sweep.
+    """
+    n = len(lp)
+    a = lp.pts[(pos + 1) % n] - p
+    width = float(lp.angles[pos])
+    d = toward_new - p
+    phi = math.atan2(a[0] * d[1] - a[1] * d[0], a[0] * d[0] + a[1] * d[1])
+    if phi <= 0.0:
+        phi += geometry.TWO_PI
+    return 0.0 < phi < width
+
+
+def _parity(front: Front, cand: Candidate) -> Validity:
+    """Every loop left by the cut needs an even edge count (4Q = 2I + E)."""
+    if all(o is None for o in cand.other_ids):
+        return VALID  # the loop's length changes by an even number
+    ids = [o if o is not None else -1 - j for j, o in enumerate(cand.other_ids)]
+    existing = [o is not None for o in cand.other_ids]
+    loops = front.remaining_loops(cand.vertex, cand.chain_before, cand.chain_after, ids, existing)
+    if any(len(ids) % 2 for ids in loops):
+        return Validity(False, "cut would leave a loop with an odd number of edges")
+    return VALID
+
+
+def apply(front: Front, cand: Candidate) -> int:
+    """Cut the candidate off the front; returns the element index."""
+    others: list[int | np.ndarray] = []
+    for j, o in enumerate(cand.other_ids):
+        others.append(o if o is not None else cand.quad[cand.chain_length + j])
+    return front.cut(cand.vertex, cand.chain_before, cand.chain_after, others)
+
+
+def junction_angles(front: Front, cand: Candidate) -> tuple[float, float]:
+    """The two new boundary angles of Fig. 15, in degrees, for eq. 17.
+
+    They are the remaining region's interior angles at the two front vertices where the quad's
+    new edges join the old front: the front's angle there minus the quad's. A quad that closes
+    its loop leaves nothing behind: both angles read 180.
+    """
+    k, i = cand.vertex
+    lp = front.loops[k]
+    n = len(lp)
+    if n == cand.chain_length and not cand.other_ids:
+        return 180.0, 180.0
+    start = (i - cand.chain_before) % n
+    last = (start + cand.chain_length - 1) % n
+    quad_angles = geometry.corner_angles(cand.quad[None])[0]
+    left = math.degrees(lp.angles[start]) - quad_angles[0]
+    right = math.degrees(lp.angles[last]) - quad_angles[cand.chain_length - 1]
+    return float(left), float(right)
+
+
+def evaluate(front: Front, cand: Candidate) -> tuple[float, float]:
+    """``(eta_e, eta_b)`` of a candidate (eq. 14 and eq. 17)."""
+    eta_e = float(element_quality(cand.quad[None])[0])
+    t1, t2 = junction_angles(front, cand)
+    eta_b = float(boundary_quality(t1, t2))
+    return eta_e, eta_b
