@@ -6,7 +6,9 @@ Both methods triangulate and then recombine triangles into quads with Blossom
 * ``"blossom"`` (GB): Delaunay, ``Mesh.Algorithm=5``;
 * ``"delquad"`` (GD): Frontal-Delaunay for quads, ``Mesh.Algorithm=8``.
 
-The boundary is kept exactly: every boundary point is a Gmsh point whose mesh size is the mean of
+The boundary is kept exactly as given — in the input's direction and starting point, and with an
+odd edge count left odd (load the domain with ``odd_boundary="keep"``), since Gmsh needs no
+parity and may leave a triangle: every boundary point is a Gmsh point whose mesh size is the mean of
 its two adjacent segment lengths, and every boundary segment is a line made transfinite with two
 nodes, so Gmsh adds no node on it. The result is quad-dominant: triangles Blossom could not pair
 stay in ``Mesh.triangles``.
@@ -27,7 +29,7 @@ from typing import Literal
 
 import numpy as np
 
-from freemesh.domain import Domain
+from freemesh.domain import Domain, load_domain
 from freemesh.mesh import Mesh
 
 Method = Literal["blossom", "delquad"]
@@ -40,6 +42,16 @@ _GMSH_LOCK = threading.Lock()
 #: Gmsh element type codes (first-order elements).
 _GMSH_TRIANGLE = 2
 _GMSH_QUAD = 3
+
+
+def load_as_given(path) -> Domain:
+    """Load a domain the way the baselines take it: exactly as given.
+
+    Only exact repeats are dropped and an odd boundary stays odd — Gmsh needs neither fix, and
+    adding or removing a point would change the boundary being compared. This is also how the
+    reference Gmsh figures in ``shared/benchmarks/README.md`` were produced.
+    """
+    return load_domain(path, odd_boundary="keep", duplicate_tolerance=0.0)
 
 
 class BaselineError(RuntimeError):
@@ -99,7 +111,10 @@ def _mesh_with_gmsh(
     boundary = domain.boundary_points
     point_tags: list[int] = []
     loops: list[int] = []
-    for ring in domain.rings:
+    # Gmsh's frontal meshers depend on where each curve loop starts and which way it runs, so
+    # the loops are built as the input gave them (what a user running Gmsh on the file gets).
+    flags = domain.reversed_input or (False,) * len(domain.rings)
+    for ring, flipped in zip(domain.rings_as_given(), flags, strict=True):
         n = len(ring)
         seg = np.linalg.norm(np.roll(ring, -1, axis=0) - ring, axis=1)
         # Point i sits between segment i-1 (to its left in ring order) and segment i.
@@ -113,7 +128,7 @@ def _mesh_with_gmsh(
             # Two nodes per segment: its end points, so Gmsh adds no boundary node.
             geo.mesh.setTransfiniteCurve(line, 2)
         loops.append(geo.addCurveLoop(lines))
-        point_tags.extend(tags)
+        point_tags.extend(tags[::-1] if flipped else tags)  # back to domain order
     geo.addPlaneSurface(loops)
     geo.synchronize()
 
@@ -122,6 +137,8 @@ def _mesh_with_gmsh(
     opt("Mesh.Algorithm", GMSH_ALGORITHM[method])
     opt("Mesh.RecombineAll", 1)
     opt("Mesh.RecombinationAlgorithm", 1)
+    # Recorded for completeness: with one thread, Gmsh 4.15.2's 2D algorithms 5 and 8 gave
+    # identical meshes for seeds 0, 1, 2, 3 and 42 on the paper domains.
     opt("Mesh.RandomSeed", seed)
 
     t0 = time.perf_counter()

@@ -23,7 +23,7 @@ import numpy as np
 
 from freemesh import geometry
 
-OddBoundary = Literal["split", "error"]
+OddBoundary = Literal["split", "error", "keep"]
 
 #: Consecutive points closer than this fraction of the bounding-box diagonal are duplicates.
 DUPLICATE_TOLERANCE = 1e-5
@@ -41,10 +41,21 @@ class Domain:
     outer: np.ndarray
     holes: tuple[np.ndarray, ...] = ()
     warnings: tuple[str, ...] = field(default=())
+    #: Per ring, whether the loader reversed it to orient it; see :meth:`rings_as_given`.
+    reversed_input: tuple[bool, ...] = field(default=())
 
     @property
     def rings(self) -> tuple[np.ndarray, ...]:
         return (self.outer, *self.holes)
+
+    def rings_as_given(self) -> tuple[np.ndarray, ...]:
+        """The rings in the input's own direction and starting point.
+
+        Gmsh's frontal algorithms depend on where a curve loop starts and which way it runs;
+        a baseline that should be what a user gets from Gmsh on their file uses this.
+        """
+        flags = self.reversed_input or (False,) * len(self.rings)
+        return tuple(r[::-1].copy() if f else r for r, f in zip(self.rings, flags, strict=True))
 
     @property
     def n_boundary_edges(self) -> int:
@@ -76,8 +87,17 @@ class Domain:
 # Loading
 
 
-def load_domain(path: str | Path, odd_boundary: OddBoundary = "split") -> Domain:
-    """Read, clean and validate a domain file; raises :class:`DomainError` on bad input."""
+def load_domain(
+    path: str | Path,
+    odd_boundary: OddBoundary = "split",
+    duplicate_tolerance: float = DUPLICATE_TOLERANCE,
+) -> Domain:
+    """Read, clean and validate a domain file; raises :class:`DomainError` on bad input.
+
+    ``duplicate_tolerance`` (a fraction of the bounding-box diagonal) says when consecutive
+    points count as one; 0 drops exact repeats only, which is how the Gmsh baselines take the
+    boundary "as given".
+    """
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
@@ -93,20 +113,28 @@ def load_domain(path: str | Path, odd_boundary: OddBoundary = "split") -> Domain
         raise DomainError(
             f"'{p}' is not JSON: {exc.msg} at line {exc.lineno} column {exc.colno}"
         ) from None
-    return parse_domain(data, default_name=p.stem, odd_boundary=odd_boundary)
+    return parse_domain(
+        data,
+        default_name=p.stem,
+        odd_boundary=odd_boundary,
+        duplicate_tolerance=duplicate_tolerance,
+    )
 
 
 def parse_domain(
-    data: Any, default_name: str = "domain", odd_boundary: OddBoundary = "split"
+    data: Any,
+    default_name: str = "domain",
+    odd_boundary: OddBoundary = "split",
+    duplicate_tolerance: float = DUPLICATE_TOLERANCE,
 ) -> Domain:
     """Turn decoded JSON (either form) into a validated :class:`Domain`."""
-    if odd_boundary not in ("split", "error"):
-        raise DomainError(f"odd_boundary must be 'split' or 'error', not {odd_boundary!r}")
+    if odd_boundary not in ("split", "error", "keep"):
+        raise DomainError(f"odd_boundary must be 'split', 'error' or 'keep', not {odd_boundary!r}")
     warnings: list[str] = []
     if isinstance(data, list):
         name = default_name
         points = _as_points(data, "boundary")
-        points = _drop_duplicates(points, "boundary", warnings)
+        points = _drop_duplicates(points, "boundary", warnings, duplicate_tolerance)
         outer, holes = _split_cut_lines(points, warnings)
     elif isinstance(data, dict):
         unknown = sorted(set(data) - {"name", "outer", "holes"})
@@ -119,12 +147,14 @@ def parse_domain(
         name = data.get("name", default_name)
         if not isinstance(name, str) or not name.strip():
             raise DomainError("domain 'name' must be a non-empty string")
-        outer = _drop_duplicates(_as_points(data["outer"], "outer ring"), "outer ring", warnings)
+        outer = _drop_duplicates(
+            _as_points(data["outer"], "outer ring"), "outer ring", warnings, duplicate_tolerance
+        )
         raw_holes = data.get("holes", [])
         if not isinstance(raw_holes, list):
             raise DomainError("'holes' must be a list of rings")
         holes = [
-            _drop_duplicates(_as_points(h, f"hole {k}"), f"hole {k}", warnings)
+            _drop_duplicates(_as_points(h, f"hole {k}"), f"hole {k}", warnings, duplicate_tolerance)
             for k, h in enumerate(raw_holes)
         ]
     else:
@@ -132,8 +162,15 @@ def parse_domain(
             "a domain must be a JSON list of [x, y] points or an object with an 'outer' ring, "
             f"not a JSON {type(data).__name__}"
         )
+    reversed_ = (geometry.signed_area(outer) < 0, *(geometry.signed_area(h) > 0 for h in holes))
     outer, holes = _validate(outer, holes)
-    domain = Domain(name=name, outer=outer, holes=tuple(holes), warnings=tuple(warnings))
+    domain = Domain(
+        name=name,
+        outer=outer,
+        holes=tuple(holes),
+        warnings=tuple(warnings),
+        reversed_input=tuple(bool(r) for r in reversed_),
+    )
     return fix_parity(domain, odd_boundary)
 
 
@@ -170,10 +207,12 @@ def _jsonable(obj: Any) -> bool:
     return True
 
 
-def _drop_duplicates(points: np.ndarray, what: str, warnings: list[str]) -> np.ndarray:
+def _drop_duplicates(
+    points: np.ndarray, what: str, warnings: list[str], tolerance: float
+) -> np.ndarray:
     """Drop points that coincide with their predecessor (cyclically), keeping the first."""
     diag = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
-    tol = DUPLICATE_TOLERANCE * diag
+    tol = tolerance * diag
     keep = np.ones(len(points), dtype=bool)
     last = 0
     for i in range(1, len(points)):
@@ -243,6 +282,9 @@ def _split_cut_lines(
         if abs(geometry.signed_area(inner)) > abs(geometry.signed_area(outer)):
             inner, outer = outer, inner
             outer_idx = np.arange(s, s + (e - s) % n) % n
+        # Start the outer ring where the input started, for baselines that mesh it as given.
+        first = int(np.argmin(ids[outer_idx]))
+        outer, outer_idx = np.roll(outer, -first, axis=0), np.roll(outer_idx, -first)
         cut_points = (s - lo) % n - 1
         warnings.append(
             f"boundary walks a cut line twice (points {ids[lo]}-{ids[s]} and "
@@ -329,9 +371,13 @@ def _meeting_point(ring: np.ndarray, i: int, j: int) -> np.ndarray:
 
 
 def fix_parity(domain: Domain, odd_boundary: OddBoundary = "split") -> Domain:
-    """Make the total number of boundary edges even by splitting the longest segment."""
+    """Make the total number of boundary edges even by splitting the longest segment.
+
+    ``keep`` leaves an odd boundary as it is: for quad-dominant baselines, which may leave a
+    triangle, and which should see the boundary exactly as given.
+    """
     total = domain.n_boundary_edges
-    if total % 2 == 0:
+    if total % 2 == 0 or odd_boundary == "keep":
         return domain
     if odd_boundary == "error":
         raise DomainError(

@@ -199,8 +199,11 @@ class Front:
         dist = np.hypot(d[:, 0], d[:, 1])
         phi = np.arctan2(a[0] * d[:, 1] - a[1] * d[:, 0], d @ a)
         phi = np.where(phi < 0.0, phi + geometry.TWO_PI, phi)
-        sector = np.floor(phi * (n_sectors / width)).astype(np.int64) if width > 0 else phi * 0
-        ok = (dist < r) & (dist > 0.0) & (phi < width) & (sector < n_sectors)
+        # Points on the wedge's bounding rays (the front continuing straight) belong to it.
+        phi = np.where(phi > geometry.TWO_PI - 1e-9, 0.0, phi)
+        inside = phi <= width * (1.0 + 1e-9)
+        sector = np.minimum((phi * (n_sectors / width)).astype(np.int64), n_sectors - 1)
+        ok = (dist <= r * (1.0 + 1e-9)) & (dist > 0.0) & inside
         near = (np.arange(n) - i) % n
         ok &= (near > 2) & (near < n - 2)
         out = np.empty((n_sectors, 2))

@@ -189,13 +189,18 @@ def check(front: Front, cand: Candidate, tolerances: Tolerances = DEFAULT_TOLERA
     # 2. the quad leaves each junction into the region.
     start = (i - cand.chain_before) % n
     last = (start + cand.chain_length - 1) % n
-    if n > cand.chain_length or cand.other_ids:
-        if not _fits_corner(lp, start, q[0], q[-1]) or not _fits_corner(
-            lp, last, q[cand.chain_length - 1], q[cand.chain_length % 4]
-        ):
-            return Validity(False, "new point outside the remaining region")
-    if n == cand.chain_length and not cand.other_ids:
+    chain_len = cand.chain_length
+    chain_ids = [int(lp.ids[(start + j) % n]) for j in range(chain_len)]
+    corner_ids = [
+        *chain_ids,
+        *(o if o is not None else -1 - j for j, o in enumerate(cand.other_ids)),
+    ]
+    if n == chain_len and not cand.other_ids:
         return VALID  # the loop itself is the quad: nothing else to hit
+    if not _fits_corner(lp, start, q[-1], corner_ids[-1], at_chain_start=True) or not _fits_corner(
+        lp, last, q[chain_len % 4], corner_ids[chain_len % 4], at_chain_start=False
+    ):
+        return Validity(False, "new point outside the remaining region")
     # 3-4. new edges against the rest of the loop, prefiltered by bounding box.
     gap = tolerances.min_gap * cand.local_size
     lo = q.min(axis=0) - gap
@@ -203,18 +208,12 @@ def check(front: Front, cand: Candidate, tolerances: Tolerances = DEFAULT_TOLERA
     emin, emax = lp.emin, lp.emax
     mask = (emin[:, 0] <= hi[0]) & (emax[:, 0] >= lo[0]) & (emin[:, 1] <= hi[1])
     mask &= emax[:, 1] >= lo[1]
-    chain_len = cand.chain_length
     # Chain edges are removed by the cut and cannot be hit.
     for j in range(chain_len - 1):
         mask[(start + j) % n] = False
     idx = np.flatnonzero(mask)
-    chain_ids = [int(lp.ids[(start + j) % n]) for j in range(chain_len)]
-    corner_ids = [
-        *chain_ids,
-        *(o if o is not None else -1 - j for j, o in enumerate(cand.other_ids)),
-    ]
     for j, o in enumerate(cand.other_ids):
-        if o is not None and not _fits_snapped_corner(lp, o, q, chain_len + j):
+        if o is not None and not _fits_snapped_corner(lp, o, q, chain_len + j, corner_ids):
             return Validity(False, "element overlaps the front at a shared vertex")
     if len(idx):
         reason = _clearance(lp, idx, q, corner_ids, chain_len, cand.other_ids, gap)
@@ -250,17 +249,17 @@ def _clearance(
         ux, uy = rx - px, ry - py
         ulen2 = ux * ux + uy * uy
         for ax, ay, bx, by, ia, ib in edges:
-            if ia == pid or ia == rid or ib == pid or ib == rid:
-                continue
             dxa, dya = ax - px, ay - py
-            o1 = ux * dya - uy * dxa
-            o2 = ux * (by - py) - uy * (bx - px)
-            if (o1 < 0.0 < o2) or (o2 < 0.0 < o1):
-                vx, vy = bx - ax, by - ay
-                o3 = vy * dxa - vx * dya
-                o4 = vx * (ry - ay) - vy * (rx - ax)
-                if (o3 < 0.0 < o4) or (o4 < 0.0 < o3):
-                    return "element edge crosses the front"
+            if ia != pid and ia != rid and ib != pid and ib != rid:
+                o1 = ux * dya - uy * dxa
+                o2 = ux * (by - py) - uy * (bx - px)
+                if (o1 < 0.0 < o2) or (o2 < 0.0 < o1):
+                    vx, vy = bx - ax, by - ay
+                    o3 = vy * dxa - vx * dya
+                    o4 = vx * (ry - ay) - vy * (rx - ax)
+                    if (o3 < 0.0 < o4) or (o4 < 0.0 < o3):
+                        return "element edge crosses the front"
+            # Every front vertex that is not a corner keeps its distance from the new edge.
             if ia not in corners:
                 t = min(max((dxa * ux + dya * uy) / ulen2, 0.0), 1.0)
                 ex, ey = dxa - t * ux, dya - t * uy
@@ -279,35 +278,48 @@ def _clearance(
     return ""
 
 
-def _fits_snapped_corner(lp, node: int, q: np.ndarray, corner: int) -> bool:
-    """A quad corner placed on an existing front vertex must fit inside that vertex's corner."""
+def _fits_snapped_corner(lp, node: int, q: np.ndarray, corner: int, corner_ids) -> bool:
+    """A quad corner placed on an existing front vertex must fit inside that vertex's corner.
+
+    A quad edge may run along a front edge at that vertex (its neighbour on the quad is the
+    vertex's neighbour on the front): the cut then removes that edge from both.
+    """
     pos = int(np.flatnonzero(lp.ids == node)[0])
     n = len(lp)
     p = lp.pts[pos]
-    a = lp.pts[(pos + 1) % n] - p
     width = float(lp.angles[pos])
-    phis = []
-    for d in (q[(corner + 1) % 4] - p, q[corner - 1] - p):
-        phi = math.atan2(a[0] * d[1] - a[1] * d[0], a[0] * d[0] + a[1] * d[1])
-        phis.append(phi + geometry.TWO_PI if phi <= 0.0 else phi)
-    return 0.0 < phis[0] < phis[1] < width
+    phi_n = _sweep(lp, pos, q[(corner + 1) % 4] - p)
+    phi_p = _sweep(lp, pos, q[corner - 1] - p)
+    if corner_ids[(corner + 1) % 4] == lp.ids[(pos + 1) % n]:
+        phi_n = 0.0
+    if corner_ids[corner - 1] == lp.ids[pos - 1]:
+        phi_p = width
+    return 0.0 <= phi_n < phi_p <= width and phi_n < width and phi_p > 0.0
 
 
-def _fits_corner(lp, pos: int, p: np.ndarray, toward_new: np.ndarray) -> bool:
+def _sweep(lp, pos: int, d: np.ndarray) -> float:
+    """Counter-clockwise angle in ``(0, 2 pi]`` from the edge to the next vertex to ``d``."""
+    n = len(lp)
+    a = lp.pts[(pos + 1) % n] - lp.pts[pos]
+    phi = math.atan2(a[0] * d[1] - a[1] * d[0], a[0] * d[0] + a[1] * d[1])
+    return phi + geometry.TWO_PI if phi <= 0.0 else phi
+
+
+def _fits_corner(lp, pos: int, toward: np.ndarray, toward_id: int, at_chain_start: bool) -> bool:
     """At a junction, does the quad's new edge leave front vertex ``pos`` into the region?
 
     The front corner sweeps counter-clockwise from the edge to the next vertex to the edge to the
     previous one; one quad edge runs along the chain (a front edge), so the quad fits the corner
-    exactly when its other edge, towards ``toward_new``, points strictly inside the sweep.
+    exactly when its other edge, towards ``toward``, points strictly inside the sweep — or runs
+    along the front edge on the other side (the corner it reaches is that front neighbour).
     """
     n = len(lp)
-    a = lp.pts[(pos + 1) % n] - p
-    width = float(lp.angles[pos])
-    d = toward_new - p
-    phi = math.atan2(a[0] * d[1] - a[1] * d[0], a[0] * d[0] + a[1] * d[1])
-    if phi <= 0.0:
-        phi += geometry.TWO_PI
-    return 0.0 < phi < width
+    if at_chain_start and toward_id == lp.ids[pos - 1]:
+        return True
+    if not at_chain_start and toward_id == lp.ids[(pos + 1) % n]:
+        return True
+    phi = _sweep(lp, pos, toward - lp.pts[pos])
+    return 0.0 < phi < float(lp.angles[pos])
 
 
 def _parity(front: Front, cand: Candidate) -> Validity:
