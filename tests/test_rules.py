@@ -1,0 +1,120 @@
+"""Element validity (Fig. 13): every reason, each on a hand-built front."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from shapes import grid_rectangle
+
+from freemesh import rules
+from freemesh.front import Front
+from freemesh.rules import Rule
+
+
+def front_of(ring) -> Front:
+    return Front.from_rings([np.asarray(ring, float)])
+
+
+def reason(front, vertex, rule, point=None) -> str:
+    cand = rules.propose(front, vertex, rule, None if point is None else np.asarray(point, float))
+    return rules.check(front, cand).reason
+
+
+def test_a_good_element_is_valid_and_scored():
+    f = front_of(grid_rectangle(4, 4))
+    cand = rules.propose(f, (0, 0), Rule.ADD_VERTEX, np.array([1.0, 1.0]))
+    assert rules.check(f, cand).ok
+    eta_e, eta_b = rules.evaluate(f, cand)
+    assert eta_e == pytest.approx(1.0)
+    # Remaining angles at P_l1 = (0,1) and P_r1 = (1,0): 180 - 90 = 90 each: no penalty.
+    assert rules.junction_angles(f, cand) == pytest.approx((90.0, 90.0))
+    assert eta_b == pytest.approx(1.0)
+
+
+def test_new_point_outside_the_remaining_region():
+    f = front_of(grid_rectangle(4, 1))  # a strip one unit high
+    assert (
+        reason(f, (0, 0), Rule.ADD_VERTEX, [1.5, 1.5]) == "new point outside the remaining region"
+    )
+
+
+def test_non_convex_and_inverted_elements():
+    f = front_of(grid_rectangle(4, 4))
+    assert reason(f, (0, 0), Rule.ADD_VERTEX, [0.3, 0.3]) == "element not strictly convex"
+    assert reason(f, (0, 0), Rule.ADD_VERTEX, [-1, -1]) == "element not strictly convex"
+    # A flat corner gives a degenerate quad for the closing rules.
+    assert reason(f, (0, 1), Rule.CLOSE_RIGHT) == "element not strictly convex"
+
+
+def test_element_edge_crossing_the_front():
+    # A square with a thin notch coming down from the top between x = 1.5 and 1.6.
+    ring = [
+        [0, 0],
+        [1, 0],
+        [2, 0],
+        [3, 0],
+        [4, 0],
+        [4, 4],
+        [1.6, 4],
+        [1.6, 0.5],
+        [1.5, 0.5],
+        [1.5, 4],
+        [0, 4],
+        [0, 3],
+        [0, 2],
+        [0, 1],
+    ]
+    f = front_of(ring)
+    assert reason(f, (0, 0), Rule.ADD_VERTEX, [2.0, 1.2]) == "element edge crosses the front"
+
+
+def test_new_point_too_close_to_the_front():
+    f = front_of(grid_rectangle(4, 4))
+    assert reason(f, (0, 0), Rule.ADD_VERTEX, [1.0, 0.05]) == "new point too close to the front"
+
+
+def test_new_edge_too_close_to_a_front_vertex():
+    ring = [[0, 0], [1, 0], [2, 0], [2, 2], [0.5, 1.05], [0, 1]]
+    f = front_of(ring)
+    assert reason(f, (0, 0), Rule.ADD_VERTEX, [1.0, 1.0]) == "new edge too close to the front"
+
+
+def test_cut_leaving_an_odd_loop():
+    ring = [[0, 0], [1, 0], [2, 0], [2, 1], [2, 2], [1, 2], [0, 2], [0, 1]]
+    f = front_of(ring)
+    r = reason(f, (0, 0), Rule.ADD_VERTEX, [1.95, 1.05])  # snaps to (2, 1)
+    assert r == "cut would leave a loop with an odd number of edges"
+    # Snapping to (2, 2) instead leaves two loops of four: valid.
+    assert reason(f, (0, 0), Rule.ADD_VERTEX, [1.95, 1.95]) == ""
+
+
+def test_closing_rules_on_a_hexagon():
+    # A 2x1 rectangle with six boundary points: type 1 at (0,0) closes with P_r2 = (2, 0)?
+    # No: (0,1),(0,0),(1,0),(2,0) is degenerate; at (2,0) the quad (1,0),(2,0),(2,1),(1,1) is
+    # a unit square and leaves a square behind.
+    f = front_of(grid_rectangle(2, 1))
+    v = (0, 2)  # (2, 0)
+    cand = rules.propose(f, v, Rule.CLOSE_RIGHT)
+    np.testing.assert_allclose(cand.quad, [[1, 0], [2, 0], [2, 1], [1, 1]])
+    assert rules.check(f, cand).ok
+    rules.apply(f, cand)
+    assert len(f.loops) == 1 and len(f.loops[0]) == 4
+    last = rules.propose(f, f.reference_vertex(), Rule.CLOSE_LEFT)
+    assert rules.check(f, last).ok
+    assert rules.junction_angles(f, last) == (180.0, 180.0)
+    rules.apply(f, last)
+    assert f.done and f.elements_area() == pytest.approx(2.0)
+
+
+def test_two_vertex_rule_needs_room():
+    f = front_of(grid_rectangle(4, 1))
+    # A unit parallelogram on (1,0)-(2,0) reaching the top: both corners snap: valid.
+    assert reason(f, (0, 1), Rule.ADD_TWO, [2.0, 1.0]) == ""
+    # Reaching beyond the top: outside.
+    assert reason(f, (0, 1), Rule.ADD_TWO, [2.0, 1.5]) != ""
+
+
+def test_rule_without_point_is_refused():
+    f = front_of(grid_rectangle(4, 4))
+    with pytest.raises(ValueError, match="needs a point"):
+        rules.propose(f, (0, 0), Rule.ADD_VERTEX)
