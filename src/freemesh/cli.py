@@ -1,0 +1,173 @@
+"""The ``freemesh`` command (CONTRACTS.md, "Command line").
+
+Bad input never produces a traceback: it ends with exit status 2 and one line on standard error
+starting ``error:``, and no output file is created or overwritten (outputs are written to a
+temporary file and renamed into place, and the output path is checked before any work).
+Warnings go to standard error, one line each, starting ``warning:``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+from typing import NoReturn
+
+from freemesh import __version__
+
+EXIT_BAD_INPUT = 2
+
+
+class UsageError(Exception):
+    """Bad input on the command line; reported as one ``error:`` line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:  # argparse prints usage over several lines
+        raise UsageError(f"{message} (see '{self.prog} --help')")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="freemesh", description="Self-learning all-quad mesh generation.")
+    parser.add_argument("--version", action="version", version=f"freemesh {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("check", help="validate a domain file and summarise it")
+    p.add_argument("domain", type=Path)
+    p.add_argument("--odd-boundary", choices=["split", "error"], default="split")
+    p.set_defaults(run=cmd_check)
+
+    p = sub.add_parser("baseline", help="mesh a domain with Gmsh (Blossom or DelQuad)")
+    p.add_argument("domain", type=Path)
+    p.add_argument("--method", choices=["blossom", "delquad"], required=True)
+    p.add_argument("-o", "--output", type=Path, required=True)
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(run=cmd_baseline)
+
+    p = sub.add_parser("quality", help="the seven mesh metrics of the paper (Table 4)")
+    p.add_argument("mesh", type=Path)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(run=cmd_quality)
+
+    p = sub.add_parser("plot", help="a PNG of a mesh coloured by element quality")
+    p.add_argument("mesh", type=Path)
+    p.add_argument("-o", "--output", type=Path, required=True)
+    p.set_defaults(run=cmd_plot)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        return int(args.run(args) or 0)
+    except UsageError as exc:
+        return _fail(str(exc))
+    except KeyboardInterrupt:
+        print("error: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:
+        # Known bad-input errors carry their own one-line message.
+        from freemesh.domain import DomainError
+        from freemesh.mesh_io import MeshFormatError
+
+        if isinstance(exc, DomainError | MeshFormatError):
+            return _fail(str(exc))
+        from freemesh.baselines import BaselineError
+
+        if isinstance(exc, BaselineError):
+            print(f"error: {exc}", file=sys.stderr)
+            return 1
+        print(
+            f"error: internal error: {type(exc).__name__}: {exc}".splitlines()[0], file=sys.stderr
+        )
+        return 1
+
+
+def _fail(message: str) -> int:
+    print(f"error: {' '.join(message.split())}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+def _warn(warnings) -> None:
+    for w in warnings:
+        print(f"warning: {w}", file=sys.stderr)
+
+
+def check_output_path(path: Path, allowed: tuple[str, ...]) -> None:
+    """Refuse an output path before doing any work: wrong extension or no such directory."""
+    ext = path.suffix.lower()
+    if ext not in allowed:
+        raise UsageError(
+            f"cannot write '{path}': unknown format '{ext or '(none)'}' "
+            f"(use one of {', '.join(allowed)})"
+        )
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError(f"cannot write '{path}': directory '{parent}' does not exist")
+    if path.is_dir():
+        raise UsageError(f"cannot write '{path}': it is a directory")
+    if not os.access(parent, os.W_OK):
+        raise UsageError(f"cannot write '{path}': directory '{parent}' is not writable")
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from freemesh.domain import load_domain
+
+    domain = load_domain(args.domain, odd_boundary=args.odd_boundary)
+    _warn(domain.warnings)
+    lengths = domain.segment_lengths()
+    print(f"domain '{domain.name}': ok")
+    print(
+        f"  outer ring: {len(domain.outer)} points; holes: {len(domain.holes)}"
+        + (f" ({', '.join(str(len(h)) for h in domain.holes)} points)" if domain.holes else "")
+    )
+    print(f"  boundary edges: {domain.n_boundary_edges}; area: {domain.area:.6g}")
+    print(
+        f"  segment length: min {lengths.min():.4g}, median {float(np.median(lengths)):.4g}, "
+        f"max {lengths.max():.4g}"
+    )
+    return 0
+
+
+def cmd_baseline(args: argparse.Namespace) -> int:
+    from freemesh.baselines import gmsh_quad_mesh, load_as_given
+    from freemesh.mesh_io import SUPPORTED_EXTENSIONS, write_mesh
+
+    check_output_path(args.output, SUPPORTED_EXTENSIONS)
+    domain = load_as_given(args.domain)
+    _warn(domain.warnings)
+    mesh = gmsh_quad_mesh(domain, args.method, seed=args.seed)
+    write_mesh(mesh, args.output)
+    return 0
+
+
+def cmd_quality(args: argparse.Namespace) -> int:
+    from freemesh.mesh_io import read_mesh
+    from freemesh.metrics import mesh_quality
+
+    quality = mesh_quality(read_mesh(args.mesh))
+    if args.json:
+        print(json.dumps(quality))
+        return 0
+    width = max(len(k) for k in quality)
+    for key, value in quality.items():
+        shown = "-" if value is None else (f"{value:.4f}" if isinstance(value, float) else value)
+        print(f"{key:<{width}}  {shown}")
+    return 0
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from freemesh.mesh_io import read_mesh
+    from freemesh.plot import plot_mesh
+
+    check_output_path(args.output, (".png",))
+    plot_mesh(read_mesh(args.mesh), args.output)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
