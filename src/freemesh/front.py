@@ -32,15 +32,20 @@ class Loop:
     ``nxt[i]`` that of vertex ``i + 1``, so edge ``i`` runs ``pts[i] -> nxt[i]``.
     """
 
-    __slots__ = ("_angles", "emax", "emin", "ids", "nxt", "pts")
+    __slots__ = ("_angles", "box", "edges", "ids", "nxt", "pts")
 
     def __init__(self, ids: np.ndarray, nodes: np.ndarray) -> None:
         self.ids = np.asarray(ids, dtype=np.int64)
         self.ids.setflags(write=False)
         self.pts = nodes[self.ids]
         self.nxt = np.roll(self.pts, -1, axis=0)
-        self.emin = np.minimum(self.pts, self.nxt)
-        self.emax = np.maximum(self.pts, self.nxt)
+        # Edge bounding boxes as (xmin, ymin, -xmax, -ymax) rows: one comparison against
+        # (hi_x, hi_y, -lo_x, -lo_y) tells which edges may meet a box.
+        self.box = np.ascontiguousarray(
+            np.concatenate([np.minimum(self.pts, self.nxt).T, -np.maximum(self.pts, self.nxt).T])
+        )
+        # One row per edge, (ax, ay, bx, by, id_a, id_b), for the exact tests on a few edges.
+        self.edges = np.column_stack([self.pts, self.nxt, self.ids, np.roll(self.ids, -1)])
         self._angles: np.ndarray | None = None
 
     def __len__(self) -> int:
@@ -246,7 +251,7 @@ class Front:
         existing = [isinstance(o, int | np.integer) for o in others]
         self.elements.append((*chain, *other_ids))
         new_loops = self.remaining_loops(v, chain_before, chain_after, other_ids, existing)
-        self.loops[k : k + 1] = [Loop(np.asarray(ids), self._nodes) for ids in new_loops]
+        self.loops[k : k + 1] = [Loop(ids, self._nodes) for ids in new_loops]
         return len(self.elements) - 1
 
     def chain_ids(self, v: Vertex, chain_before: int, chain_after: int) -> list[int]:
@@ -264,8 +269,8 @@ class Front:
         chain_after: int,
         other_ids: list[int],
         existing: list[bool],
-    ) -> list[list[int]]:
-        """The loops (as id lists) that a cut would leave, without making it.
+    ) -> list[np.ndarray]:
+        """The loops (as id arrays) that a cut would leave, without making it.
 
         The boundary of what remains runs from the chain's last vertex round the rest of the loop
         to its first, then back along the quad's other corners; it splits in two wherever one of
@@ -277,37 +282,40 @@ class Front:
         n = len(lp)
         length = chain_before + chain_after + 1
         start = (i - chain_before) % n
-        rest = [int(lp.ids[(start + length - 1 + j) % n]) for j in range(n - length + 2)]
-        seq = rest + list(other_ids)[::-1]
-        revisit = [False] * len(rest) + list(existing)[::-1]
+        first = (start + length - 1) % n
+        rest = np.concatenate([lp.ids[first:], lp.ids[:first]])[: n - length + 2]
+        seq = np.concatenate([rest, np.asarray(other_ids, dtype=np.int64)[::-1]])
+        revisit = np.zeros(len(seq), dtype=bool)
+        revisit[len(rest) :] = np.asarray(existing, dtype=bool)[::-1]
         return [ids for ids in _split_at_revisits(seq, revisit) if len(ids) > 2]
 
     def boundary_ids_of_elements(self) -> np.ndarray:
         return np.asarray(self.elements, dtype=np.int64).reshape(-1, 4)
 
 
-def _split_at_revisits(seq: list[int], revisit: list[bool]) -> list[list[int]]:
-    """Split a cyclic id sequence where a flagged entry revisits an id seen earlier in it."""
-    out: list[list[int]] = []
+def _split_at_revisits(seq: np.ndarray, revisit: np.ndarray) -> list[np.ndarray]:
+    """Split a cyclic id sequence where a flagged entry revisits an id seen earlier in it.
+
+    Both pieces keep the revisited node once, and its flag is spent.
+    """
+    out: list[np.ndarray] = []
     stack = [(seq, revisit)]
     while stack:
         s, r = stack.pop()
         split = None
-        for j, flagged in enumerate(r):
-            if flagged:
-                first = [q for q in range(len(s)) if s[q] == s[j] and q != j and not r[q]]
-                if first:
-                    split = (first[0], j)
-                    break
+        for j in np.flatnonzero(r):
+            match = np.flatnonzero((s == s[j]) & ~r)
+            if len(match):
+                split = (int(match[0]), int(j))
+                break
         if split is None:
             out.append(s)
             continue
         a, b = sorted(split)
-        # Both pieces keep the revisited node once; its flag is spent.
-        r2 = list(r)
-        r2[split[1]] = False
-        stack.append((s[a:b], r2[a:b]))
-        stack.append((s[b:] + s[:a], r2[b:] + r2[:a]))
+        r = r.copy()
+        r[split[1]] = False
+        stack.append((s[a:b], r[a:b]))
+        stack.append((np.concatenate([s[b:], s[:a]]), np.concatenate([r[b:], r[:a]])))
     return out
 
 

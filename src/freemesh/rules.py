@@ -174,73 +174,65 @@ def check(front: Front, cand: Candidate, tolerances: Tolerances = DEFAULT_TOLERA
     k, i = cand.vertex
     lp = front.loops[k]
     n = len(lp)
-    if cand.chain_length > n:
+    chain_len = cand.chain_length
+    if chain_len > n:
         return Validity(False, "front too short for the rule")
+    qx, qy = q[:, 0].tolist(), q[:, 1].tolist()
     # 1. convexity, with plain floats: four corners are cheaper without numpy.
     sine_min = tolerances.min_corner_sine
-    e = [(q[(j + 1) % 4, 0] - q[j, 0], q[(j + 1) % 4, 1] - q[j, 1]) for j in range(4)]
     for j in range(4):
-        u, w = e[j - 1], e[j]
-        cr = u[0] * w[1] - u[1] * w[0]
-        lu = math.hypot(*u)
-        lw = math.hypot(*w)
-        if lu == 0.0 or lw == 0.0 or cr <= sine_min * lu * lw:
+        ux, uy = qx[j] - qx[j - 1], qy[j] - qy[j - 1]
+        wx, wy = qx[(j + 1) % 4] - qx[j], qy[(j + 1) % 4] - qy[j]
+        lu, lw = math.hypot(ux, uy), math.hypot(wx, wy)
+        if lu == 0.0 or lw == 0.0 or ux * wy - uy * wx <= sine_min * lu * lw:
             return Validity(False, "element not strictly convex")
     # 2. the quad leaves each junction into the region.
     start = (i - cand.chain_before) % n
-    last = (start + cand.chain_length - 1) % n
-    chain_len = cand.chain_length
-    chain_ids = [int(lp.ids[(start + j) % n]) for j in range(chain_len)]
-    corner_ids = [
-        *chain_ids,
-        *(o if o is not None else -1 - j for j, o in enumerate(cand.other_ids)),
-    ]
+    last = (start + chain_len - 1) % n
+    ids = lp.ids
+    corner_ids = [int(ids[(start + j) % n]) for j in range(chain_len)]
+    corner_ids += [o if o is not None else -1 - j for j, o in enumerate(cand.other_ids)]
     if n == chain_len and not cand.other_ids:
         return VALID  # the loop itself is the quad: nothing else to hit
-    if not _fits_corner(lp, start, q[-1], corner_ids[-1], at_chain_start=True) or not _fits_corner(
-        lp, last, q[chain_len % 4], corner_ids[chain_len % 4], at_chain_start=False
+    j_end = chain_len % 4
+    if not _fits_corner(lp, start, qx[3], qy[3], corner_ids[3], True) or not _fits_corner(
+        lp, last, qx[j_end], qy[j_end], corner_ids[j_end], False
     ):
         return Validity(False, "new point outside the remaining region")
+    for j, o in enumerate(cand.other_ids):
+        if o is not None and not _fits_snapped_corner(lp, o, q, chain_len + j, corner_ids):
+            return Validity(False, "element overlaps the front at a shared vertex")
     # 3-4. new edges against the rest of the loop, prefiltered by bounding box.
     gap = tolerances.min_gap * cand.local_size
-    lo = q.min(axis=0) - gap
-    hi = q.max(axis=0) + gap
-    emin, emax = lp.emin, lp.emax
-    mask = (emin[:, 0] <= hi[0]) & (emax[:, 0] >= lo[0]) & (emin[:, 1] <= hi[1])
-    mask &= emax[:, 1] >= lo[1]
+    limits = np.array([[max(qx) + gap], [max(qy) + gap], [gap - min(qx)], [gap - min(qy)]])
+    mask = (lp.box <= limits).all(axis=0)
     # Chain edges are removed by the cut and cannot be hit.
     for j in range(chain_len - 1):
         mask[(start + j) % n] = False
     idx = np.flatnonzero(mask)
-    for j, o in enumerate(cand.other_ids):
-        if o is not None and not _fits_snapped_corner(lp, o, q, chain_len + j, corner_ids):
-            return Validity(False, "element overlaps the front at a shared vertex")
     if len(idx):
-        reason = _clearance(lp, idx, q, corner_ids, chain_len, cand.other_ids, gap)
+        reason = _clearance(lp.edges[idx].tolist(), qx, qy, corner_ids, chain_len, gap)
         if reason:
             return Validity(False, reason)
     return _parity(front, cand)
 
 
 def _clearance(
-    lp, idx: np.ndarray, q: np.ndarray, corner_ids: list[int], chain_len: int, other_ids, gap
+    edges: list[list[float]],
+    qx: list[float],
+    qy: list[float],
+    corner_ids: list[int],
+    chain_len: int,
+    gap: float,
 ) -> str:
-    """Tests 3-4 of :func:`check` on the few front edges ``idx`` near the quad.
+    """Tests 3-4 of :func:`check` on the few front edges near the quad.
 
-    The bounding-box prefilter leaves a handful of edges (typically 1-4), so plain floats beat
-    numpy's per-call overhead here; the O(n) part of the check is the vectorised prefilter.
+    ``edges`` rows are ``(ax, ay, bx, by, id_a, id_b)``. The bounding-box prefilter leaves a
+    handful (typically 1-4), so plain floats beat numpy's per-call overhead here; the O(n) part
+    of the check is the vectorised prefilter.
     """
-    n = len(lp)
-    ids = lp.ids
-    ax_l, ay_l = lp.pts[idx, 0].tolist(), lp.pts[idx, 1].tolist()
-    bx_l, by_l = lp.nxt[idx, 0].tolist(), lp.nxt[idx, 1].tolist()
-    ida_l = ids[idx].tolist()
-    idb_l = ids[(idx + 1) % n].tolist()
-    qx, qy = q[:, 0].tolist(), q[:, 1].tolist()
     gap2 = gap * gap
     corners = set(corner_ids)
-    new_pos = [chain_len + j for j, o in enumerate(other_ids) if o is None]
-    edges = list(zip(ax_l, ay_l, bx_l, by_l, ida_l, idb_l, strict=True))
     # New edges run from the last chain vertex through the other corners back to the first.
     for j in range(chain_len - 1, 4):
         j2 = (j + 1) % 4
@@ -265,7 +257,9 @@ def _clearance(
                 ex, ey = dxa - t * ux, dya - t * uy
                 if ex * ex + ey * ey < gap2:
                     return "new edge too close to the front"
-    for j in new_pos:
+    for j in range(chain_len, 4):
+        if corner_ids[j] >= 0:
+            continue  # an existing vertex, not a new point
         px, py = qx[j], qy[j]
         for ax, ay, bx, by, _, _ in edges:
             vx, vy = bx - ax, by - ay
@@ -305,12 +299,12 @@ def _sweep(lp, pos: int, d: np.ndarray) -> float:
     return phi + geometry.TWO_PI if phi <= 0.0 else phi
 
 
-def _fits_corner(lp, pos: int, toward: np.ndarray, toward_id: int, at_chain_start: bool) -> bool:
+def _fits_corner(lp, pos: int, tx: float, ty: float, toward_id: int, at_chain_start: bool) -> bool:
     """At a junction, does the quad's new edge leave front vertex ``pos`` into the region?
 
     The front corner sweeps counter-clockwise from the edge to the next vertex to the edge to the
     previous one; one quad edge runs along the chain (a front edge), so the quad fits the corner
-    exactly when its other edge, towards ``toward``, points strictly inside the sweep — or runs
+    exactly when its other edge, towards ``(tx, ty)``, points strictly inside the sweep — or runs
     along the front edge on the other side (the corner it reaches is that front neighbour).
     """
     n = len(lp)
@@ -318,7 +312,13 @@ def _fits_corner(lp, pos: int, toward: np.ndarray, toward_id: int, at_chain_star
         return True
     if not at_chain_start and toward_id == lp.ids[(pos + 1) % n]:
         return True
-    phi = _sweep(lp, pos, toward - lp.pts[pos])
+    px, py = lp.pts[pos].tolist()
+    ax, ay = lp.nxt[pos].tolist()
+    ax, ay = ax - px, ay - py
+    dx, dy = tx - px, ty - py
+    phi = math.atan2(ax * dy - ay * dx, ax * dx + ay * dy)
+    if phi <= 0.0:
+        phi += geometry.TWO_PI
     return 0.0 < phi < float(lp.angles[pos])
 
 
