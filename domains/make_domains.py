@@ -1,0 +1,93 @@
+"""Write the project's own domains (native JSON) from their corner points.
+
+Each domain is a polygon given by corners and a target segment length; edges are split evenly so
+every boundary segment is close to that length (or, for "uneven", deliberately not). Run
+``python domains/make_domains.py`` to regenerate the JSON files next to this script.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+
+def polyline(corners, step, uneven=False, counts=None):
+    """Points along the closed polygon ``corners``, about ``step`` apart (or ``counts[i]``
+    segments on edge ``i``), corners kept."""
+    pts = []
+    n = len(corners)
+    for i, (ax, ay) in enumerate(corners):
+        bx, by = corners[(i + 1) % n]
+        length = math.hypot(bx - ax, by - ay)
+        k = counts[i] if counts else max(1, round(length / step))
+        for t in range(k):
+            s = t / k
+            if uneven:
+                s = s**1.6  # segments grow along the edge: uneven distribution
+            pts.append([round(ax + (bx - ax) * s, 9), round(ay + (by - ay) * s, 9)])
+    return pts
+
+
+def circle(cx, cy, r, n, clockwise=True):
+    pts = [
+        [
+            round(cx + r * math.cos(2 * math.pi * k / n), 9),
+            round(cy + r * math.sin(2 * math.pi * k / n), 9),
+        ]
+        for k in range(n)
+    ]
+    return pts[::-1] if clockwise else pts
+
+
+DOMAINS = {
+    # The paper's training plate (Fig. 23a) from its corner points: six segments per side.
+    "pentagon": {"outer": polyline([(0, 0), (6, -6), (12, 0), (6, 6), (0, 6)], 0, counts=[6] * 5)},
+    # An L-bracket with a bolt hole.
+    "bracket": {
+        "outer": polyline([(0, 0), (10, 0), (10, 4), (4, 4), (4, 10), (0, 10)], 0.8),
+        "holes": [circle(2, 2, 0.9, 12)],
+    },
+    # Two rooms joined by a narrow neck: a bottleneck.
+    "bottleneck": {
+        "outer": polyline(
+            [
+                (0, 0),
+                (5, 0),
+                (5, 2),
+                (7, 2),
+                (7, 0),
+                (12, 0),
+                (12, 6),
+                (7, 6),
+                (7, 4),
+                (5, 4),
+                (5, 6),
+                (0, 6),
+            ],
+            0.7,
+        )
+    },
+    # A wedge with a 30-degree tip and a 150-degree corner: sharp angles.
+    "wedge": {"outer": polyline([(0, 0), (10, 0), (10, 2.68), (1.34, 5.0)], 0.75)},
+    # A plate with uneven segments: graded along every edge.
+    "uneven": {"outer": polyline([(0, 0), (9, 0), (9, 7), (0, 7)], 1.0, uneven=True)},
+    # A square plate with a centred circular hole.
+    "plate_hole": {
+        "outer": polyline([(0, 0), (8, 0), (8, 8), (0, 8)], 0.8),
+        "holes": [circle(4, 4, 1.6, 16)],
+    },
+}
+
+
+def main() -> None:
+    for name, spec in DOMAINS.items():
+        data = {"name": name, **spec}
+        (HERE / f"{name}.json").write_text(json.dumps(data) + "\n")
+        print(name, len(spec["outer"]), [len(h) for h in spec.get("holes", [])])
+
+
+if __name__ == "__main__":
+    main()
