@@ -40,7 +40,7 @@ def test_new_point_outside_the_remaining_region():
 
 def test_non_convex_and_inverted_elements():
     f = front_of(grid_rectangle(4, 4))
-    assert reason(f, (0, 0), Rule.ADD_VERTEX, [0.3, 0.3]) == "element not strictly convex"
+    assert reason(f, (0, 0), Rule.ADD_VERTEX, [0.1, 0.1]) == "element not strictly convex"
     assert reason(f, (0, 0), Rule.ADD_VERTEX, [-1, -1]) == "element not strictly convex"
     # A flat corner gives a degenerate quad for the closing rules.
     assert reason(f, (0, 1), Rule.CLOSE_RIGHT) == "element not strictly convex"
@@ -68,13 +68,48 @@ def test_element_edge_crossing_the_front():
     assert reason(f, (0, 0), Rule.ADD_VERTEX, [2.0, 1.2]) == "element edge crosses the front"
 
 
+NOTCH = [
+    [0, 0],
+    [1, 0],
+    [2, 0],
+    [3, 0],
+    [4, 0],
+    [4, 4],
+    [1.6, 4],
+    [1.6, 0.5],
+    [1.5, 0.5],
+    [1.5, 4],
+    [0, 4],
+    [0, 3],
+    [0, 2],
+    [0, 1],
+]
+
+
 def test_new_point_too_close_to_the_front():
+    f = front_of(NOTCH)
+    # 0.15 from the notch's wall, 0.43 from its nearest vertex (beyond the snap radius, 0.4).
+    r = reason(f, (0, 0), Rule.ADD_VERTEX, [1.35, 0.9])
+    assert r in ("new point too close to the front", "new edge too close to the front")
+
+
+def test_point_near_a_vertex_snaps_to_it():
+    f = front_of(NOTCH)
+    cand = rules.propose(f, (0, 0), Rule.ADD_VERTEX, np.array([1.3, 0.6]))
+    assert cand.other_ids == (8,)  # (1.5, 0.5), 0.22 away
+    np.testing.assert_allclose(cand.quad[3], [1.5, 0.5])
+
+
+def test_junction_sliver_is_refused():
     f = front_of(grid_rectangle(4, 4))
-    assert reason(f, (0, 0), Rule.ADD_VERTEX, [1.0, 0.05]) == "new point too close to the front"
+    # The remaining angle at P_r1 = (1, 0) would be atan(0.035 / 0.5) = 4 degrees (< 5), while
+    # the quad's corner there, 176 degrees, is still convex (< 178); no vertex within 0.4.
+    r = reason(f, (0, 0), Rule.ADD_VERTEX, [1.5, 0.035])
+    assert r == "element leaves a sliver at a junction"
 
 
 def test_new_edge_too_close_to_a_front_vertex():
-    ring = [[0, 0], [1, 0], [2, 0], [2, 2], [0.5, 1.05], [0, 1]]
+    ring = [[0, 0], [1, 0], [2, 0], [2, 2], [1.2, 2], [0.55, 1.06], [0, 2], [0, 1]]
     f = front_of(ring)
     assert reason(f, (0, 0), Rule.ADD_VERTEX, [1.0, 1.0]) == "new edge too close to the front"
 
@@ -84,8 +119,9 @@ def test_cut_leaving_an_odd_loop():
     f = front_of(ring)
     r = reason(f, (0, 0), Rule.ADD_VERTEX, [1.95, 1.05])  # snaps to (2, 1)
     assert r == "cut would leave a loop with an odd number of edges"
-    # Snapping to (2, 2) instead leaves two loops of four: valid.
-    assert reason(f, (0, 0), Rule.ADD_VERTEX, [1.95, 1.95]) == ""
+    # Snapping to (2, 2) instead leaves two four-vertex loops, each with a flat corner: no quad.
+    r = reason(f, (0, 0), Rule.ADD_VERTEX, [1.95, 1.95])
+    assert r == "cut would leave a four-vertex loop that is no quad"
 
 
 def test_closing_rules_on_a_hexagon():

@@ -50,17 +50,21 @@ CHAIN = {
 
 @dataclass(frozen=True)
 class Tolerances:
-    """Validity thresholds, relative to the local size ``L`` (mean length of the chain's edges).
+    """Validity thresholds, lengths relative to the local size ``L`` (mean chain edge length).
 
     ``min_corner_deg``: every corner of the quad strictly between this and ``180 - this``.
-    ``min_gap``: new points keep this distance (times ``L``) from the remaining front, and new
-    edges keep it from front vertices — closer leaves a sliver (Fig. 13, "too close").
-    ``snap``: a new point this close (times ``L``) to a front vertex uses that vertex instead.
+    ``min_gap``: new points keep this distance (times ``L``) from the front beyond the quad's
+    own junctions, and new edges keep it from front vertices — closer leaves a sliver that no
+    quad fills (Fig. 13, "too close").
+    ``snap``: a new point this close (times ``L``) to a front vertex uses that vertex instead;
+    at least ``min_gap``, so that a point near a vertex connects to it rather than failing.
+    ``min_junction_deg``: the remaining region's angle at each junction (Fig. 15) at least this.
     """
 
     min_corner_deg: float = 2.0
-    min_gap: float = 0.15
-    snap: float = 0.2
+    min_gap: float = 0.3
+    snap: float = 0.4
+    min_junction_deg: float = 5.0
 
     @property
     def min_corner_sine(self) -> float:
@@ -108,9 +112,11 @@ def propose(
     rule: Rule,
     point: np.ndarray | None = None,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
+    second: np.ndarray | None = None,
 ) -> Candidate:
     """Build the quad of ``rule`` at ``vertex``; ``point`` (global coordinates) for rules 0 and 3.
 
+    For rule 3 ``second`` gives the fourth corner explicitly (default: the parallelogram's).
     New points within ``tolerances.snap * L`` of a front vertex of the same loop (not on the
     chain, visited once) snap to that vertex.
     """
@@ -127,7 +133,10 @@ def propose(
     if point is None:
         raise ValueError(f"rule {rule.name} needs a point")
     p = np.asarray(point, dtype=np.float64).reshape(2)
-    news = [p] if rule is Rule.ADD_VERTEX else [p, p + (chain[0] - chain[1])]
+    if rule is Rule.ADD_VERTEX:
+        news = [p]
+    else:
+        news = [p, p + (chain[0] - chain[1]) if second is None else np.asarray(second, float)]
     ids: list[int | None] = []
     corners = []
     for q in news:
@@ -163,7 +172,8 @@ def check(front: Front, cand: Candidate, tolerances: Tolerances = DEFAULT_TOLERA
     3. no new edge crosses the front;
     4. new points keep ``min_gap * L`` from the rest of the front and front vertices keep it from
        new edges (so nothing touches, and no sliver is left);
-    5. every loop that would remain has an even number of edges (else it has no quad mesh).
+    5. every loop that would remain has an even number of edges (else it has no quad mesh), and
+       one left with four vertices is a strictly convex quad.
 
     Together 2-4 imply the quad lies inside the region, hence overlaps no earlier element: a front
     vertex inside the quad would need a front edge entering it, which must cross or touch a new
@@ -179,13 +189,8 @@ def check(front: Front, cand: Candidate, tolerances: Tolerances = DEFAULT_TOLERA
         return Validity(False, "front too short for the rule")
     qx, qy = q[:, 0].tolist(), q[:, 1].tolist()
     # 1. convexity, with plain floats: four corners are cheaper without numpy.
-    sine_min = tolerances.min_corner_sine
-    for j in range(4):
-        ux, uy = qx[j] - qx[j - 1], qy[j] - qy[j - 1]
-        wx, wy = qx[(j + 1) % 4] - qx[j], qy[(j + 1) % 4] - qy[j]
-        lu, lw = math.hypot(ux, uy), math.hypot(wx, wy)
-        if lu == 0.0 or lw == 0.0 or ux * wy - uy * wx <= sine_min * lu * lw:
-            return Validity(False, "element not strictly convex")
+    if not _strictly_convex(q, tolerances.min_corner_sine):
+        return Validity(False, "element not strictly convex")
     # 2. the quad leaves each junction into the region.
     start = (i - cand.chain_before) % n
     last = (start + chain_len - 1) % n
@@ -195,10 +200,13 @@ def check(front: Front, cand: Candidate, tolerances: Tolerances = DEFAULT_TOLERA
     if n == chain_len and not cand.other_ids:
         return VALID  # the loop itself is the quad: nothing else to hit
     j_end = chain_len % 4
-    if not _fits_corner(lp, start, qx[3], qy[3], corner_ids[3], True) or not _fits_corner(
-        lp, last, qx[j_end], qy[j_end], corner_ids[j_end], False
-    ):
+    left = _junction_angle(lp, start, qx[3], qy[3], corner_ids[3], True)
+    right = _junction_angle(lp, last, qx[j_end], qy[j_end], corner_ids[j_end], False)
+    if left is None or right is None:
         return Validity(False, "new point outside the remaining region")
+    min_junction = math.radians(tolerances.min_junction_deg)
+    if left < min_junction or right < min_junction:
+        return Validity(False, "element leaves a sliver at a junction")
     for j, o in enumerate(cand.other_ids):
         if o is not None and not _fits_snapped_corner(lp, o, q, chain_len + j, corner_ids):
             return Validity(False, "element overlaps the front at a shared vertex")
@@ -211,10 +219,11 @@ def check(front: Front, cand: Candidate, tolerances: Tolerances = DEFAULT_TOLERA
         mask[(start + j) % n] = False
     idx = np.flatnonzero(mask)
     if len(idx):
-        reason = _clearance(lp.edges[idx].tolist(), qx, qy, corner_ids, chain_len, gap)
+        beside = (int(ids[start - 1]), int(ids[(last + 1) % n]))  # P_l2, P_r2 for rule 0
+        reason = _clearance(lp.edges[idx].tolist(), qx, qy, corner_ids, chain_len, gap, beside)
         if reason:
             return Validity(False, reason)
-    return _parity(front, cand)
+    return _remainder(front, cand, tolerances)
 
 
 def _clearance(
@@ -224,6 +233,7 @@ def _clearance(
     corner_ids: list[int],
     chain_len: int,
     gap: float,
+    beside_ids: tuple[int, int],
 ) -> str:
     """Tests 3-4 of :func:`check` on the few front edges near the quad.
 
@@ -233,6 +243,10 @@ def _clearance(
     """
     gap2 = gap * gap
     corners = set(corner_ids)
+    # The front edges at the two junctions are the quad's neighbours along the front: how close
+    # the quad comes to them is the junction angle, tested already.
+    junctions = (corner_ids[0], corner_ids[chain_len - 1])
+    beside = set(beside_ids)
     # New edges run from the last chain vertex through the other corners back to the first.
     for j in range(chain_len - 1, 4):
         j2 = (j + 1) % 4
@@ -252,7 +266,7 @@ def _clearance(
                     if (o3 < 0.0 < o4) or (o4 < 0.0 < o3):
                         return "element edge crosses the front"
             # Every front vertex that is not a corner keeps its distance from the new edge.
-            if ia not in corners:
+            if ia not in corners and ia not in beside:
                 t = min(max((dxa * ux + dya * uy) / ulen2, 0.0), 1.0)
                 ex, ey = dxa - t * ux, dya - t * uy
                 if ex * ex + ey * ey < gap2:
@@ -261,7 +275,9 @@ def _clearance(
         if corner_ids[j] >= 0:
             continue  # an existing vertex, not a new point
         px, py = qx[j], qy[j]
-        for ax, ay, bx, by, _, _ in edges:
+        for ax, ay, bx, by, ia, ib in edges:
+            if ia in junctions or ib in junctions:
+                continue
             vx, vy = bx - ax, by - ay
             vlen2 = vx * vx + vy * vy
             dxa, dya = px - ax, py - ay
@@ -299,19 +315,22 @@ def _sweep(lp, pos: int, d: np.ndarray) -> float:
     return phi + geometry.TWO_PI if phi <= 0.0 else phi
 
 
-def _fits_corner(lp, pos: int, tx: float, ty: float, toward_id: int, at_chain_start: bool) -> bool:
-    """At a junction, does the quad's new edge leave front vertex ``pos`` into the region?
+def _junction_angle(
+    lp, pos: int, tx: float, ty: float, toward_id: int, at_chain_start: bool
+) -> float | None:
+    """The remaining region's angle at a junction, or None if the quad leaves the region there.
 
-    The front corner sweeps counter-clockwise from the edge to the next vertex to the edge to the
-    previous one; one quad edge runs along the chain (a front edge), so the quad fits the corner
-    exactly when its other edge, towards ``(tx, ty)``, points strictly inside the sweep — or runs
-    along the front edge on the other side (the corner it reaches is that front neighbour).
+    The front corner at ``pos`` sweeps counter-clockwise from the edge to the next vertex to the
+    edge to the previous one. One quad edge runs along the chain (a front edge); the quad fits
+    the corner when its other edge, towards ``(tx, ty)``, points strictly inside the sweep, and
+    what is left of the corner is the angle between that edge and the front on the other side.
+    An edge running along that front edge too (reaching the front neighbour) leaves nothing.
     """
     n = len(lp)
     if at_chain_start and toward_id == lp.ids[pos - 1]:
-        return True
+        return math.pi  # the corner is used up: no junction remains here
     if not at_chain_start and toward_id == lp.ids[(pos + 1) % n]:
-        return True
+        return math.pi
     px, py = lp.pts[pos].tolist()
     ax, ay = lp.nxt[pos].tolist()
     ax, ay = ax - px, ay - py
@@ -319,19 +338,50 @@ def _fits_corner(lp, pos: int, tx: float, ty: float, toward_id: int, at_chain_st
     phi = math.atan2(ax * dy - ay * dx, ax * dx + ay * dy)
     if phi <= 0.0:
         phi += geometry.TWO_PI
-    return 0.0 < phi < float(lp.angles[pos])
+    width = float(lp.angles[pos])
+    if not 0.0 < phi < width:
+        return None
+    return width - phi if at_chain_start else phi
 
 
-def _parity(front: Front, cand: Candidate) -> Validity:
-    """Every loop left by the cut needs an even edge count (4Q = 2I + E)."""
+def _remainder(front: Front, cand: Candidate, tolerances: Tolerances) -> Validity:
+    """What the cut leaves must still be meshable.
+
+    Every remaining loop needs an even edge count (``4Q = 2I + E``), and a loop left with four
+    vertices is one quad, so it must be strictly convex.
+    """
+    k, i = cand.vertex
+    lp = front.loops[k]
+    n = len(lp)
+    chain_len = cand.chain_length
     if all(o is None for o in cand.other_ids):
-        return VALID  # the loop's length changes by an even number
+        # One loop, its length changed by an even number: only a four-loop needs a look.
+        if n + 6 - 2 * chain_len != 4:
+            return VALID
     ids = [o if o is not None else -1 - j for j, o in enumerate(cand.other_ids)]
     existing = [o is not None for o in cand.other_ids]
     loops = front.remaining_loops(cand.vertex, cand.chain_before, cand.chain_after, ids, existing)
-    if any(len(ids) % 2 for ids in loops):
-        return Validity(False, "cut would leave a loop with an odd number of edges")
+    for ring in loops:
+        if len(ring) % 2:
+            return Validity(False, "cut would leave a loop with an odd number of edges")
+        if len(ring) == 4:
+            pts = np.array(
+                [front.node(int(r)) if r >= 0 else cand.quad[chain_len - 1 - int(r)] for r in ring]
+            )
+            if not _strictly_convex(pts, tolerances.min_corner_sine):
+                return Validity(False, "cut would leave a four-vertex loop that is no quad")
     return VALID
+
+
+def _strictly_convex(quad: np.ndarray, min_sine: float) -> bool:
+    qx, qy = quad[:, 0].tolist(), quad[:, 1].tolist()
+    for j in range(4):
+        ux, uy = qx[j] - qx[j - 1], qy[j] - qy[j - 1]
+        wx, wy = qx[(j + 1) % 4] - qx[j], qy[(j + 1) % 4] - qy[j]
+        lu, lw = math.hypot(ux, uy), math.hypot(wx, wy)
+        if lu == 0.0 or lw == 0.0 or ux * wy - uy * wx <= min_sine * lu * lw:
+            return False
+    return True
 
 
 def apply(front: Front, cand: Candidate) -> int:

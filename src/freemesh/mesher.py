@@ -1,0 +1,264 @@
+"""Meshing a domain with a policy: element extraction until the domain is full.
+
+Each step (paper Fig. 1, 16): take the reference point ``P_0`` (least angle), ask the policy
+for a rule and a point, check the quad (Fig. 13) and cut it off. When the prediction is
+invalid the mesher falls back in a fixed order:
+
+1. the policy's rule with points on two rings around the predicted point;
+2. the policy's other rules in its order of preference, with the predicted point, then with the
+   rings around it;
+3. the next reference point (the next least angle), up to ``vertices_per_step`` of them;
+4. the same over every front vertex with the quality floor lifted, then with the tolerances
+   relaxed.
+
+Loops of four vertices are closed by one quad; loops of six by the better of their two-quad
+splits; a four- or six-loop that cannot be closed so is meshed by the ordinary steps. The
+number of steps is bounded, so meshing either ends with an all-quad mesh of strictly convex
+quads covering the domain exactly, or raises :class:`MeshingError` saying why. Finally the
+interior nodes are smoothed with the boundary fixed (:mod:`freemesh.smoothing`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from freemesh import rules, state
+from freemesh.domain import Domain
+from freemesh.front import Front, Vertex
+from freemesh.mesh import Mesh
+from freemesh.quality import element_quality
+from freemesh.rules import Candidate, Rule, Tolerances
+from freemesh.smoothing import smooth
+
+
+class MeshingError(RuntimeError):
+    """Meshing stopped without filling the domain; the message says why (one line)."""
+
+
+@dataclass(frozen=True)
+class MesherConfig:
+    tolerances: Tolerances = field(default_factory=Tolerances)
+    #: First pass: a quad whose reward (eq. 18: element and remaining-boundary quality) is below
+    #: this counts as invalid.
+    quality_floor: float = 0.5
+    #: Reference points tried per step before the quality floor is lifted.
+    vertices_per_step: int = 6
+    #: Radii (local units) of the rings of fallback points around the predicted point.
+    rings: tuple[float, ...] = (0.15, 0.35, 0.6)
+    ring_points: int = 8
+    #: Step bound: this many steps per boundary vertex, plus 1,000.
+    steps_per_vertex: int = 60
+    smoothing: str = "smart"
+    smoothing_iterations: int = 30
+
+
+@dataclass
+class MeshingStats:
+    steps: int = 0
+    first_choice: int = 0
+    fallbacks: int = 0
+    relaxed: int = 0
+    closures: int = 0
+    rule_counts: dict[int, int] = field(default_factory=lambda: {int(r): 0 for r in Rule})
+
+
+def _ring_offsets(radii: tuple[float, ...], n: int) -> np.ndarray:
+    t = 2 * np.pi * np.arange(n) / n
+    circle = np.c_[np.cos(t), np.sin(t)]
+    return np.concatenate([np.zeros((1, 2)), *[r * circle for r in radii]])
+
+
+def mesh_domain(domain: Domain, policy, config: MesherConfig | None = None, seed: int = 0) -> Mesh:
+    """Mesh ``domain`` with ``policy``; deterministic (``seed`` is recorded, not needed)."""
+    cfg = config or MesherConfig()
+    t0 = time.perf_counter()
+    front = Front.from_domain(domain)
+    stats = extract_all(front, policy, cfg)
+    nodes = front.nodes.copy()
+    quads = np.asarray(front.elements, dtype=np.int64).reshape(-1, 4)
+    fixed = np.zeros(len(nodes), dtype=bool)
+    fixed[: front.n_boundary_nodes] = True
+    nodes = smooth(nodes, quads, fixed, cfg.smoothing, cfg.smoothing_iterations)
+    seconds = time.perf_counter() - t0
+    return Mesh(
+        nodes=nodes,
+        quads=quads,
+        meta={
+            "method": "freemesh",
+            "domain": domain.name,
+            "seed": seed,
+            "warnings": list(domain.warnings),
+            "seconds": seconds,
+            "steps": stats.steps,
+            "first_choice": stats.first_choice,
+            "fallbacks": stats.fallbacks,
+            "relaxed": stats.relaxed,
+            "rules": {Rule(k).name: v for k, v in stats.rule_counts.items()},
+        },
+    )
+
+
+def extract_all(front: Front, policy, cfg: MesherConfig) -> MeshingStats:
+    """Cut quads off ``front`` until it is empty (the region is full)."""
+    stats = MeshingStats()
+    offsets = _ring_offsets(cfg.rings, cfg.ring_points)
+    max_steps = cfg.steps_per_vertex * front.n_front_vertices() + 1000
+    relaxed = replace(cfg.tolerances, min_gap=cfg.tolerances.min_gap / 3, min_corner_deg=0.5)
+    while not front.done:
+        stats.steps += 1
+        if stats.steps > max_steps:
+            raise MeshingError(
+                f"no end after {max_steps} steps: {front.n_front_vertices()} front vertices left "
+                f"in {len(front.loops)} loop(s), {len(front.elements)} quads made"
+            )
+        if _close_small_loop(front, cfg.tolerances, stats):
+            continue
+        cand = _step(front, policy, cfg, offsets, stats)
+        if cand is None:
+            stats.relaxed += 1
+            cand = _search(front, policy, replace(cfg, tolerances=relaxed), offsets, 0.0, None)
+        if cand is None:
+            sizes = sorted((len(lp) for lp in front.loops), reverse=True)
+            raise MeshingError(
+                f"stuck: no valid quad at any of {front.n_front_vertices()} front vertices "
+                f"(loops of {', '.join(map(str, sizes[:5]))} vertices) after "
+                f"{len(front.elements)} quads"
+            )
+        stats.rule_counts[int(cand.rule)] += 1
+        rules.apply(front, cand)
+    return stats
+
+
+def _step(front, policy, cfg, offsets, stats) -> Candidate | None:
+    """The fixed fallback order of the module docstring, with the quality floor."""
+    tried: set[Vertex] = set()
+    for _ in range(cfg.vertices_per_step):
+        if len(tried) >= front.n_front_vertices():
+            break
+        v = front.reference_vertex(exclude=tried)
+        tried.add(v)
+        cand, first = _at_vertex(front, v, policy, cfg, offsets, cfg.quality_floor)
+        if cand is not None:
+            if first:
+                stats.first_choice += 1
+            else:
+                stats.fallbacks += 1
+            return cand
+    stats.fallbacks += 1
+    return _search(front, policy, cfg, offsets, 0.0, tried)
+
+
+def _search(front, policy, cfg, offsets, floor, skip) -> Candidate | None:
+    """Every front vertex in order of angle, with the given quality floor."""
+    order = []
+    for k, lp in enumerate(front.loops):
+        order.extend((float(a), k, i) for i, a in enumerate(lp.angles))
+    order.sort()
+    for _, k, i in order:
+        if skip and (k, i) in skip:
+            continue
+        cand, _ = _at_vertex(front, (k, i), policy, cfg, offsets, floor)
+        if cand is not None:
+            return cand
+    return None
+
+
+def _at_vertex(front, v, policy, cfg, offsets, floor) -> tuple[Candidate | None, bool]:
+    """The first acceptable candidate at ``v`` in the fixed order; and whether it was the first.
+
+    After the policy's rules and points come connections to the nearest front vertices across
+    the region (rule 0 onto a vertex, rule 3 onto an edge), which close strips and gaps where
+    fronts meet.
+    """
+    s, frame = state.observe(front, v)
+    ranking, point = policy.rule_ranking(s)
+    tol = cfg.tolerances
+    first = True
+    for cand in _candidates(front, v, ranking, point, frame, offsets, tol):
+        if rules.check(front, cand, tol).ok and (floor <= 0.0 or _reward(front, cand) >= floor):
+            return cand, first
+        first = False
+    return None, False
+
+
+def _reward(front, cand) -> float:
+    """Eq. 18 for a valid candidate: the element's quality and the boundary it leaves."""
+    eta_e, eta_b = rules.evaluate(front, cand)
+    return math.sqrt(eta_e * eta_b)
+
+
+def _candidates(front, v, ranking, point, frame, offsets, tol):
+    with_point = [r for r in ranking if r in (Rule.ADD_VERTEX, Rule.ADD_TWO)]
+    for rule in ranking:
+        if rule in with_point:
+            yield rules.propose(front, v, rule, frame.to_global(point), tol)
+        else:
+            yield rules.propose(front, v, rule, None, tol)
+    for rule in with_point:
+        for p in frame.to_global(point + offsets[1:]):
+            yield rules.propose(front, v, rule, p, tol)
+    # Points along the bisector of the corner at P_0, at a few distances.
+    k, i = v
+    lp = front.loops[k]
+    half = 0.5 * float(lp.angles[i])
+    direction = np.array([math.cos(half), math.sin(half)])
+    for dist in (0.6, 0.9, 1.2):
+        p = frame.to_global(direction * dist)
+        yield rules.propose(front, v, Rule.ADD_VERTEX, p, tol)
+    # Connections to the nearest vertices of the same loop.
+    n = len(lp)
+    d = np.hypot(*(lp.pts - lp.pts[i]).T)
+    near = (np.arange(n) - i) % n
+    d[(near <= 2) | (near >= n - 2)] = np.inf
+    for j in np.argsort(d)[: min(4, max(n - 5, 0))]:
+        if not np.isfinite(d[j]):
+            break
+        w = lp.pts[j]
+        yield rules.propose(front, v, Rule.ADD_VERTEX, w, tol)
+        yield rules.propose(front, v, Rule.ADD_TWO, w, tol, second=lp.pts[(j + 1) % n])
+        yield rules.propose(front, v, Rule.ADD_TWO, lp.pts[j - 1], tol, second=w)
+
+
+def _quality(cand: Candidate) -> float:
+    return float(element_quality(cand.quad[None])[0])
+
+
+def _close_small_loop(front: Front, tol: Tolerances, stats: MeshingStats) -> bool:
+    """Close a loop of 4 vertices by its quad, or of 6 by the better two-quad split."""
+    for k, lp in enumerate(front.loops):
+        n = len(lp)
+        if n == 4:
+            cand = rules.propose(front, (k, 1), Rule.CLOSE_RIGHT, None, tol)
+            if rules.check(front, cand, tol).ok:
+                rules.apply(front, cand)
+                stats.closures += 1
+                stats.rule_counts[int(Rule.CLOSE_RIGHT)] += 1
+                return True
+        elif n == 6:
+            best, best_q = None, -math.inf
+            for i in range(3):  # splits along the diagonals (i-1, i+2)
+                cand = rules.propose(front, (k, i), Rule.CLOSE_RIGHT, None, tol)
+                if not rules.check(front, cand, tol).ok:
+                    continue
+                rest = np.array([lp.pts[(i + 2 + j) % 6] for j in range(4)])
+                q = min(_quality(cand), float(element_quality(rest[None])[0]))
+                if q > best_q and _convex(rest, tol):
+                    best, best_q = cand, q
+            if best is not None:
+                rules.apply(front, best)
+                stats.closures += 1
+                stats.rule_counts[int(Rule.CLOSE_RIGHT)] += 1
+                return True
+    return False
+
+
+def _convex(quad: np.ndarray, tol: Tolerances) -> bool:
+    e = np.roll(quad, -1, axis=0) - quad
+    prev = np.roll(e, 1, axis=0)
+    cross = prev[:, 0] * e[:, 1] - prev[:, 1] * e[:, 0]
+    norms = np.linalg.norm(prev, axis=1) * np.linalg.norm(e, axis=1)
+    return bool(np.all(cross > tol.min_corner_sine * norms))
