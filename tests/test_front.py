@@ -114,3 +114,21 @@ def test_copy_is_independent():
     rules.apply(g, rules.propose(g, (0, 0), Rule.ADD_VERTEX, np.array([1.0, 1.0])))
     assert len(f.elements) == 0 and len(g.elements) == 1
     assert f.area() == pytest.approx(9.0)
+
+
+def test_undo_restores_the_front_exactly():
+    f = Front.from_rings([grid_rectangle(5, 1)])
+    before = [lp.ids.tolist() for lp in f.loops], f.n_nodes
+    c1 = rules.propose(f, (0, 0), Rule.ADD_VERTEX, np.array([0.9, 0.6]))  # a new node
+    assert rules.check(f, c1).ok and c1.other_ids == (None,)
+    rules.apply(f, c1)
+    v = (0, coords(f).index((2.0, 0.0)))
+    c2 = rules.propose(f, v, Rule.ADD_TWO, np.array([3.0, 1.0]))  # snaps to (3,1), (2,1)
+    assert rules.check(f, c2).ok
+    rules.apply(f, c2)
+    assert len(f.loops) == 2 and f.n_nodes == 13
+    last = f.elements[-1]
+    assert f.undo() == last
+    f.undo()
+    assert ([lp.ids.tolist() for lp in f.loops], f.n_nodes) == before
+    assert f.elements == [] and not f.can_undo()

@@ -15,6 +15,7 @@ along the loop (``P_r1`` is the first neighbour counter-clockwise, eq. 13).
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -23,6 +24,9 @@ from freemesh import geometry
 from freemesh.domain import Domain
 
 Vertex = tuple[int, int]  # (loop index, position in loop)
+
+#: How many cuts :meth:`Front.undo` can take back.
+UNDO_DEPTH = 64
 
 
 class Loop:
@@ -79,6 +83,9 @@ class Front:
     loops: list[Loop]
     elements: list[tuple[int, int, int, int]] = field(default_factory=list)
     n_boundary_nodes: int = 0
+    #: The last cuts, newest last, for :meth:`undo`: (loop index, old loop, loops made, nodes
+    #: added). Bounded, because every entry holds a whole loop.
+    history: deque = field(default_factory=lambda: deque(maxlen=UNDO_DEPTH))
 
     # ------------------------------------------------------------------ construction
 
@@ -111,6 +118,7 @@ class Front:
             elements=list(self.elements),
             n_boundary_nodes=self.n_boundary_nodes,
         )
+        # The copy starts without history: undo does not reach past it.
         new.loops = [Loop(lp.ids, new._nodes) for lp in self.loops]
         return new
 
@@ -153,15 +161,20 @@ class Front:
         q = self._nodes[np.asarray(self.elements)]
         return float(geometry.polygon_areas(q).sum())
 
-    def reference_vertex(self, exclude: set[Vertex] | frozenset[Vertex] = frozenset()) -> Vertex:
+    def reference_vertex(
+        self, exclude: set[Vertex] | frozenset[Vertex] = frozenset(), loop: int | None = None
+    ) -> Vertex:
         """The vertex with the least interior angle (the paper's reference point ``P_0``).
 
         ``exclude`` lists vertices already tried at this step, so the mesher can fall back to the
-        next reference point. Ties go to the lower (loop, position).
+        next reference point; ``loop`` restricts the choice to one loop. Ties go to the lower
+        (loop, position).
         """
         best: Vertex | None = None
         best_angle = math.inf
         for k, lp in enumerate(self.loops):
+            if loop is not None and k != loop:
+                continue
             ang = lp.angles
             if exclude:
                 ang = ang.copy()
@@ -251,8 +264,19 @@ class Front:
         existing = [isinstance(o, int | np.integer) for o in others]
         self.elements.append((*chain, *other_ids))
         new_loops = self.remaining_loops(v, chain_before, chain_after, other_ids, existing)
+        self.history.append((k, self.loops[k], len(new_loops), existing.count(False)))
         self.loops[k : k + 1] = [Loop(ids, self._nodes) for ids in new_loops]
         return len(self.elements) - 1
+
+    def can_undo(self) -> bool:
+        return bool(self.history)
+
+    def undo(self) -> tuple[int, int, int, int]:
+        """Take back the last cut (up to :data:`UNDO_DEPTH` of them); returns its element."""
+        k, old, made, fresh = self.history.pop()
+        self.loops[k : k + made] = [old]
+        self.n_nodes -= fresh
+        return self.elements.pop()
 
     def chain_ids(self, v: Vertex, chain_before: int, chain_after: int) -> list[int]:
         k, i = v

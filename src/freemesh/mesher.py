@@ -52,6 +52,10 @@ class MesherConfig:
     ring_points: int = 8
     #: Step bound: this many steps per boundary vertex, plus 1,000.
     steps_per_vertex: int = 60
+    #: "first": the first acceptable candidate in the fixed order; "best": the best by eq. 18.
+    choose: str = "first"
+    #: Bound on the number of times the search may take cuts back.
+    max_backtracks: int = 200
     smoothing: str = "smart"
     smoothing_iterations: int = 30
 
@@ -62,7 +66,7 @@ class MeshingStats:
     first_choice: int = 0
     fallbacks: int = 0
     relaxed: int = 0
-    closures: int = 0
+    backtracks: int = 0
     rule_counts: dict[int, int] = field(default_factory=lambda: {int(r): 0 for r in Rule})
 
 
@@ -75,6 +79,10 @@ def _ring_offsets(radii: tuple[float, ...], n: int) -> np.ndarray:
 def mesh_domain(domain: Domain, policy, config: MesherConfig | None = None, seed: int = 0) -> Mesh:
     """Mesh ``domain`` with ``policy``; deterministic (``seed`` is recorded, not needed)."""
     cfg = config or MesherConfig()
+    if cfg.tolerances.min_area == 0.0:
+        # No quad smaller than a tenth of the shortest boundary segment, squared.
+        floor = (0.1 * float(domain.segment_lengths().min())) ** 2
+        cfg = replace(cfg, tolerances=replace(cfg.tolerances, min_area=floor))
     t0 = time.perf_counter()
     front = Front.from_domain(domain)
     stats = extract_all(front, policy, cfg)
@@ -97,17 +105,28 @@ def mesh_domain(domain: Domain, policy, config: MesherConfig | None = None, seed
             "first_choice": stats.first_choice,
             "fallbacks": stats.fallbacks,
             "relaxed": stats.relaxed,
+            "backtracks": stats.backtracks,
             "rules": {Rule(k).name: v for k, v in stats.rule_counts.items()},
         },
     )
 
 
 def extract_all(front: Front, policy, cfg: MesherConfig) -> MeshingStats:
-    """Cut quads off ``front`` until it is empty (the region is full)."""
+    """Cut quads off ``front`` until it is empty (the region is full).
+
+    When no quad is acceptable anywhere, the last cuts are taken back (1, 2, 4, ... of them, at
+    most ``max_backtracks`` times in all) and the choice made at that point is banned there, so
+    the search goes another way; the bans of deeper states are forgotten.
+    """
     stats = MeshingStats()
     offsets = _ring_offsets(cfg.rings, cfg.ring_points)
     max_steps = cfg.steps_per_vertex * front.n_front_vertices() + 1000
-    relaxed = replace(cfg.tolerances, min_gap=cfg.tolerances.min_gap / 3, min_corner_deg=0.5)
+    relaxed = replace(
+        cfg.tolerances, min_gap=cfg.tolerances.min_gap / 3, min_corner_deg=0.5, min_junction_deg=5.0
+    )
+    keys: list[tuple] = []  # the key of every element's candidate, for bans after undo
+    bans: dict[int, set] = {}
+    depth = 1
     while not front.done:
         stats.steps += 1
         if stats.steps > max_steps:
@@ -115,33 +134,60 @@ def extract_all(front: Front, policy, cfg: MesherConfig) -> MeshingStats:
                 f"no end after {max_steps} steps: {front.n_front_vertices()} front vertices left "
                 f"in {len(front.loops)} loop(s), {len(front.elements)} quads made"
             )
-        if _close_small_loop(front, cfg.tolerances, stats):
-            continue
-        cand = _step(front, policy, cfg, offsets, stats)
+        banned = bans.get(len(front.elements), set())
+        cand = _small_loop_closure(front, cfg.tolerances, banned)
+        if cand is None:
+            cand = _step(front, policy, cfg, offsets, stats, banned)
         if cand is None:
             stats.relaxed += 1
-            cand = _search(front, policy, replace(cfg, tolerances=relaxed), offsets, 0.0, None)
+            cfg_relaxed = replace(cfg, tolerances=relaxed)
+            cand = _search(front, policy, cfg_relaxed, offsets, 0.0, None, banned)
         if cand is None:
-            sizes = sorted((len(lp) for lp in front.loops), reverse=True)
-            raise MeshingError(
-                f"stuck: no valid quad at any of {front.n_front_vertices()} front vertices "
-                f"(loops of {', '.join(map(str, sizes[:5]))} vertices) after "
-                f"{len(front.elements)} quads"
-            )
+            if stats.backtracks >= cfg.max_backtracks or not front.can_undo():
+                sizes = sorted((len(lp) for lp in front.loops), reverse=True)
+                raise MeshingError(
+                    f"stuck: no valid quad at any of {front.n_front_vertices()} front vertices "
+                    f"(loops of {', '.join(map(str, sizes[:5]))} vertices) after "
+                    f"{len(front.elements)} quads and {stats.backtracks} backtracks"
+                )
+            stats.backtracks += 1
+            for _ in range(min(depth, len(front.history))):
+                front.undo()
+                last = keys.pop()
+            level = len(front.elements)
+            for deeper in [c for c in bans if c > level]:
+                del bans[deeper]
+            bans.setdefault(level, set()).add(last)
+            depth = min(2 * depth, 32)
+            continue
         stats.rule_counts[int(cand.rule)] += 1
+        keys.append(_key(front, cand))
         rules.apply(front, cand)
+        if len(front.elements) > max(bans, default=-1):
+            depth = 1
     return stats
 
 
-def _step(front, policy, cfg, offsets, stats) -> Candidate | None:
+def _key(front: Front, cand: Candidate) -> tuple:
+    """What identifies a choice at a given state: its corners (new ones by position)."""
+    chain = front.chain_ids(cand.vertex, cand.chain_before, cand.chain_after)
+    others = tuple(
+        o if o is not None else tuple(np.round(cand.quad[cand.chain_length + j], 9))
+        for j, o in enumerate(cand.other_ids)
+    )
+    return (int(cand.rule), tuple(chain), others)
+
+
+def _step(front, policy, cfg, offsets, stats, banned) -> Candidate | None:
     """The fixed fallback order of the module docstring, with the quality floor."""
     tried: set[Vertex] = set()
-    for _ in range(cfg.vertices_per_step):
-        if len(tried) >= front.n_front_vertices():
-            break
-        v = front.reference_vertex(exclude=tried)
+    # The smallest loop first: what a split leaves behind is finished while the cuts that made
+    # it are still within reach of undo.
+    target = min(range(len(front.loops)), key=lambda k: (len(front.loops[k]), k))
+    for _ in range(min(cfg.vertices_per_step, len(front.loops[target]))):
+        v = front.reference_vertex(exclude=tried, loop=target)
         tried.add(v)
-        cand, first = _at_vertex(front, v, policy, cfg, offsets, cfg.quality_floor)
+        cand, first = _at_vertex(front, v, policy, cfg, offsets, cfg.quality_floor, banned)
         if cand is not None:
             if first:
                 stats.first_choice += 1
@@ -149,40 +195,81 @@ def _step(front, policy, cfg, offsets, stats) -> Candidate | None:
                 stats.fallbacks += 1
             return cand
     stats.fallbacks += 1
-    return _search(front, policy, cfg, offsets, 0.0, tried)
+    return _search(front, policy, cfg, offsets, 0.0, tried, banned)
 
 
-def _search(front, policy, cfg, offsets, floor, skip) -> Candidate | None:
+def _search(front, policy, cfg, offsets, floor, skip, banned) -> Candidate | None:
     """Every front vertex in order of angle, with the given quality floor."""
     order = []
     for k, lp in enumerate(front.loops):
         order.extend((float(a), k, i) for i, a in enumerate(lp.angles))
     order.sort()
+    order.sort(key=lambda t: (len(front.loops[t[1]]), t[0]))  # smallest loop first
     for _, k, i in order:
         if skip and (k, i) in skip:
             continue
-        cand, _ = _at_vertex(front, (k, i), policy, cfg, offsets, floor)
+        cand, _ = _at_vertex(front, (k, i), policy, cfg, offsets, floor, banned)
         if cand is not None:
             return cand
     return None
 
 
-def _at_vertex(front, v, policy, cfg, offsets, floor) -> tuple[Candidate | None, bool]:
+def _at_vertex(front, v, policy, cfg, offsets, floor, banned) -> tuple[Candidate | None, bool]:
     """The first acceptable candidate at ``v`` in the fixed order; and whether it was the first.
 
     After the policy's rules and points come connections to the nearest front vertices across
     the region (rule 0 onto a vertex, rule 3 onto an edge), which close strips and gaps where
-    fronts meet.
+    fronts meet, then rings of points around the prediction.
     """
     s, frame = state.observe(front, v)
     ranking, point = policy.rule_ranking(s)
     tol = cfg.tolerances
     first = True
+    best, best_r = None, -1.0
     for cand in _candidates(front, v, ranking, point, frame, offsets, tol):
-        if rules.check(front, cand, tol).ok and (floor <= 0.0 or _reward(front, cand) >= floor):
-            return cand, first
+        if rules.check(front, cand, tol).ok and (not banned or _key(front, cand) not in banned):
+            r = _reward(front, cand)
+            if cfg.choose == "first" and r >= floor:
+                return cand, first
+            if r >= floor and r > best_r:
+                best, best_r = cand, r
         first = False
-    return None, False
+    return best, False
+
+
+def _candidates(front, v, ranking, point, frame, offsets, tol):
+    with_point = [r for r in ranking if r in (Rule.ADD_VERTEX, Rule.ADD_TWO)]
+    for rule in ranking:
+        if rule in with_point:
+            yield rules.propose(front, v, rule, frame.to_global(point), tol)
+        else:
+            yield rules.propose(front, v, rule, None, tol)
+    k, i = v
+    lp = front.loops[k]
+    n = len(lp)
+    # Connections to the nearest vertices of the same loop, within two local sizes.
+    d = np.hypot(*(lp.pts - lp.pts[i]).T)
+    near = (np.arange(n) - i) % n
+    d[(near <= 2) | (near >= n - 2)] = np.inf
+    reach = 2.0 * frame.scale
+    for j in np.argsort(d)[: min(4, max(n - 5, 0))]:
+        if not d[j] <= reach:
+            break
+        w = lp.pts[j]
+        yield rules.propose(front, v, Rule.ADD_VERTEX, w, tol)
+        yield rules.propose(front, v, Rule.ADD_TWO, w, tol, second=lp.pts[(j + 1) % n])
+        yield rules.propose(front, v, Rule.ADD_TWO, lp.pts[j - 1], tol, second=w)
+    for rule in with_point:
+        for p in frame.to_global(point + offsets[1:]):
+            yield rules.propose(front, v, rule, p, tol)
+    # Points along the bisector of the corner at P_0, at a few distances, and for small loops
+    # the loop's centroid (the centre of the three-quad closure of a six-loop).
+    half = 0.5 * float(lp.angles[i])
+    direction = np.array([math.cos(half), math.sin(half)])
+    for dist in (0.6, 0.9, 1.2):
+        yield rules.propose(front, v, Rule.ADD_VERTEX, frame.to_global(direction * dist), tol)
+    if n <= 8:
+        yield rules.propose(front, v, Rule.ADD_VERTEX, lp.pts.mean(axis=0), tol)
 
 
 def _reward(front, cand) -> float:
@@ -227,33 +314,27 @@ def _quality(cand: Candidate) -> float:
     return float(element_quality(cand.quad[None])[0])
 
 
-def _close_small_loop(front: Front, tol: Tolerances, stats: MeshingStats) -> bool:
-    """Close a loop of 4 vertices by its quad, or of 6 by the better two-quad split."""
+def _small_loop_closure(front: Front, tol: Tolerances, banned) -> Candidate | None:
+    """A loop of 4 vertices closes by its quad; one of 6 by the better two-quad split."""
     for k, lp in enumerate(front.loops):
         n = len(lp)
         if n == 4:
             cand = rules.propose(front, (k, 1), Rule.CLOSE_RIGHT, None, tol)
-            if rules.check(front, cand, tol).ok:
-                rules.apply(front, cand)
-                stats.closures += 1
-                stats.rule_counts[int(Rule.CLOSE_RIGHT)] += 1
-                return True
+            if rules.check(front, cand, tol).ok and _key(front, cand) not in banned:
+                return cand
         elif n == 6:
             best, best_q = None, -math.inf
             for i in range(3):  # splits along the diagonals (i-1, i+2)
                 cand = rules.propose(front, (k, i), Rule.CLOSE_RIGHT, None, tol)
-                if not rules.check(front, cand, tol).ok:
+                if not rules.check(front, cand, tol).ok or _key(front, cand) in banned:
                     continue
                 rest = np.array([lp.pts[(i + 2 + j) % 6] for j in range(4)])
                 q = min(_quality(cand), float(element_quality(rest[None])[0]))
                 if q > best_q and _convex(rest, tol):
                     best, best_q = cand, q
             if best is not None:
-                rules.apply(front, best)
-                stats.closures += 1
-                stats.rule_counts[int(Rule.CLOSE_RIGHT)] += 1
-                return True
-    return False
+                return best
+    return None
 
 
 def _convex(quad: np.ndarray, tol: Tolerances) -> bool:

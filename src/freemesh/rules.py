@@ -58,13 +58,18 @@ class Tolerances:
     quad fills (Fig. 13, "too close").
     ``snap``: a new point this close (times ``L``) to a front vertex uses that vertex instead;
     at least ``min_gap``, so that a point near a vertex connects to it rather than failing.
-    ``min_junction_deg``: the remaining region's angle at each junction (Fig. 15) at least this.
+    ``min_junction_deg``: the remaining region's angle at each junction (Fig. 15) at least this;
+    a smaller one is a wedge that later quads only subdivide.
     """
 
     min_corner_deg: float = 2.0
     min_gap: float = 0.3
     snap: float = 0.4
-    min_junction_deg: float = 5.0
+    min_junction_deg: float = 20.0
+    #: Quad area at least this times ``L**2`` ...
+    min_area_ratio: float = 0.05
+    #: ... and at least this (absolute, squared length units): no endless refinement of a wedge.
+    min_area: float = 0.0
 
     @property
     def min_corner_sine(self) -> float:
@@ -191,6 +196,9 @@ def check(front: Front, cand: Candidate, tolerances: Tolerances = DEFAULT_TOLERA
     # 1. convexity, with plain floats: four corners are cheaper without numpy.
     if not _strictly_convex(q, tolerances.min_corner_sine):
         return Validity(False, "element not strictly convex")
+    area = 0.5 * ((qx[0] - qx[2]) * (qy[1] - qy[3]) - (qx[1] - qx[3]) * (qy[0] - qy[2]))
+    if area < max(tolerances.min_area_ratio * cand.local_size**2, tolerances.min_area):
+        return Validity(False, "element too small")
     # 2. the quad leaves each junction into the region.
     start = (i - cand.chain_before) % n
     last = (start + chain_len - 1) % n
