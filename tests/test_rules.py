@@ -27,7 +27,7 @@ def test_a_good_element_is_valid_and_scored():
     eta_e, eta_b = rules.evaluate(f, cand)
     assert eta_e == pytest.approx(1.0)
     # Remaining angles at P_l1 = (0,1) and P_r1 = (1,0): 180 - 90 = 90 each: no penalty.
-    assert rules.junction_angles(f, cand) == pytest.approx((90.0, 90.0))
+    assert rules.junction_angles(f, cand) == pytest.approx([90.0, 90.0])
     assert eta_b == pytest.approx(1.0)
 
 
@@ -137,7 +137,8 @@ def test_closing_rules_on_a_hexagon():
     assert len(f.loops) == 1 and len(f.loops[0]) == 4
     last = rules.propose(f, f.reference_vertex(), Rule.CLOSE_LEFT)
     assert rules.check(f, last).ok
-    assert rules.junction_angles(f, last) == (180.0, 180.0)
+    assert rules.junction_angles(f, last) == []
+    assert rules.evaluate(f, last)[1] == 1.0
     rules.apply(f, last)
     assert f.done and f.elements_area() == pytest.approx(2.0)
 

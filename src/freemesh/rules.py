@@ -207,17 +207,12 @@ def check(front: Front, cand: Candidate, tolerances: Tolerances = DEFAULT_TOLERA
     corner_ids += [o if o is not None else -1 - j for j, o in enumerate(cand.other_ids)]
     if n == chain_len and not cand.other_ids:
         return VALID  # the loop itself is the quad: nothing else to hit
-    j_end = chain_len % 4
-    left = _junction_angle(lp, start, qx[3], qy[3], corner_ids[3], True)
-    right = _junction_angle(lp, last, qx[j_end], qy[j_end], corner_ids[j_end], False)
-    if left is None or right is None:
+    remainders = corner_remainders(lp, start, chain_len, q, corner_ids)
+    if remainders is None:
         return Validity(False, "new point outside the remaining region")
     min_junction = math.radians(tolerances.min_junction_deg)
-    if left < min_junction or right < min_junction:
+    if any(r < min_junction for r in remainders):
         return Validity(False, "element leaves a sliver at a junction")
-    for j, o in enumerate(cand.other_ids):
-        if o is not None and not _fits_snapped_corner(lp, o, q, chain_len + j, corner_ids):
-            return Validity(False, "element overlaps the front at a shared vertex")
     # 3-4. new edges against the rest of the loop, prefiltered by bounding box.
     gap = tolerances.min_gap * cand.local_size
     limits = np.array([[max(qx) + gap], [max(qy) + gap], [gap - min(qx)], [gap - min(qy)]])
@@ -296,60 +291,57 @@ def _clearance(
     return ""
 
 
-def _fits_snapped_corner(lp, node: int, q: np.ndarray, corner: int, corner_ids) -> bool:
-    """A quad corner placed on an existing front vertex must fit inside that vertex's corner.
-
-    A quad edge may run along a front edge at that vertex (its neighbour on the quad is the
-    vertex's neighbour on the front): the cut then removes that edge from both.
-    """
-    pos = int(np.flatnonzero(lp.ids == node)[0])
-    n = len(lp)
-    p = lp.pts[pos]
-    width = float(lp.angles[pos])
-    phi_n = _sweep(lp, pos, q[(corner + 1) % 4] - p)
-    phi_p = _sweep(lp, pos, q[corner - 1] - p)
-    if corner_ids[(corner + 1) % 4] == lp.ids[(pos + 1) % n]:
-        phi_n = 0.0
-    if corner_ids[corner - 1] == lp.ids[pos - 1]:
-        phi_p = width
-    return 0.0 <= phi_n < phi_p <= width and phi_n < width and phi_p > 0.0
-
-
-def _sweep(lp, pos: int, d: np.ndarray) -> float:
-    """Counter-clockwise angle in ``(0, 2 pi]`` from the edge to the next vertex to ``d``."""
-    n = len(lp)
-    a = lp.pts[(pos + 1) % n] - lp.pts[pos]
-    phi = math.atan2(a[0] * d[1] - a[1] * d[0], a[0] * d[0] + a[1] * d[1])
-    return phi + geometry.TWO_PI if phi <= 0.0 else phi
-
-
-def _junction_angle(
-    lp, pos: int, tx: float, ty: float, toward_id: int, at_chain_start: bool
-) -> float | None:
-    """The remaining region's angle at a junction, or None if the quad leaves the region there.
-
-    The front corner at ``pos`` sweeps counter-clockwise from the edge to the next vertex to the
-    edge to the previous one. One quad edge runs along the chain (a front edge); the quad fits
-    the corner when its other edge, towards ``(tx, ty)``, points strictly inside the sweep, and
-    what is left of the corner is the angle between that edge and the front on the other side.
-    An edge running along that front edge too (reaching the front neighbour) leaves nothing.
-    """
-    n = len(lp)
-    if at_chain_start and toward_id == lp.ids[pos - 1]:
-        return math.pi  # the corner is used up: no junction remains here
-    if not at_chain_start and toward_id == lp.ids[(pos + 1) % n]:
-        return math.pi
+def _sweep(lp, pos: int, dx: float, dy: float) -> float:
+    """Counter-clockwise angle in ``(0, 2 pi]`` from the front edge leaving ``pos`` to (dx, dy)."""
     px, py = lp.pts[pos].tolist()
     ax, ay = lp.nxt[pos].tolist()
     ax, ay = ax - px, ay - py
-    dx, dy = tx - px, ty - py
     phi = math.atan2(ax * dy - ay * dx, ax * dx + ay * dy)
-    if phi <= 0.0:
-        phi += geometry.TWO_PI
-    width = float(lp.angles[pos])
-    if not 0.0 < phi < width:
-        return None
-    return width - phi if at_chain_start else phi
+    return phi + geometry.TWO_PI if phi <= 0.0 else phi
+
+
+def corner_remainders(
+    lp, start: int, chain_len: int, q: np.ndarray, corner_ids: list[int]
+) -> list[float] | None:
+    """What the quad leaves of the front's corners where its new edges meet the front (Fig. 15).
+
+    Each existing corner of the quad sits in a front corner that sweeps counter-clockwise from
+    the front edge to the next vertex to the edge to the previous one. A quad edge that runs
+    along a front edge uses that side up; a new edge must point strictly inside the sweep, and
+    the angle between it and the front beyond is a *remainder* — the remaining region's angle
+    there. Returns the remainders in radians (two for an ordinary cut, more when a corner sits
+    on a front vertex away from the chain and splits the region), or None when the quad leaves
+    the region at one of its corners.
+    """
+    n = len(lp)
+    ids = lp.ids
+    out: list[float] = []
+    for j in range(4):
+        node = corner_ids[j]
+        if node < 0:
+            continue  # a new point
+        if j < chain_len:
+            pos = (start + j) % n
+        else:
+            hits = np.flatnonzero(ids == node)
+            if len(hits) != 1:
+                return None
+            pos = int(hits[0])
+        along_next = corner_ids[(j + 1) % 4] == ids[(pos + 1) % n]
+        along_prev = corner_ids[j - 1] == ids[pos - 1]
+        if along_next and along_prev:
+            continue  # a corner the quad takes whole, like P_0
+        p = q[j]
+        width = float(lp.angles[pos])
+        phi_n = 0.0 if along_next else _sweep(lp, pos, *(q[(j + 1) % 4] - p).tolist())
+        phi_p = width if along_prev else _sweep(lp, pos, *(q[j - 1] - p).tolist())
+        if not (0.0 <= phi_n < phi_p <= width):
+            return None
+        if not along_next:
+            out.append(phi_n)
+        if not along_prev:
+            out.append(width - phi_p)
+    return out
 
 
 def _remainder(front: Front, cand: Candidate, tolerances: Tolerances) -> Validity:
@@ -400,29 +392,37 @@ def apply(front: Front, cand: Candidate) -> int:
     return front.cut(cand.vertex, cand.chain_before, cand.chain_after, others)
 
 
-def junction_angles(front: Front, cand: Candidate) -> tuple[float, float]:
-    """The two new boundary angles of Fig. 15, in degrees, for eq. 17.
+def junction_angles(front: Front, cand: Candidate) -> list[float]:
+    """The new boundary angles of Fig. 15, in degrees, for eq. 17.
 
-    They are the remaining region's interior angles at the two front vertices where the quad's
-    new edges join the old front: the front's angle there minus the quad's. A quad that closes
-    its loop leaves nothing behind: both angles read 180.
+    The remaining region's angles where the quad's new edges meet the old front (see
+    :func:`corner_remainders`): two for an ordinary cut; a quad that closes its loop leaves
+    none. Raises ValueError for a quad that leaves the region.
     """
     k, i = cand.vertex
     lp = front.loops[k]
     n = len(lp)
-    if n == cand.chain_length and not cand.other_ids:
-        return 180.0, 180.0
     start = (i - cand.chain_before) % n
-    last = (start + cand.chain_length - 1) % n
-    quad_angles = geometry.corner_angles(cand.quad[None])[0]
-    left = math.degrees(lp.angles[start]) - quad_angles[0]
-    right = math.degrees(lp.angles[last]) - quad_angles[cand.chain_length - 1]
-    return float(left), float(right)
+    chain = [int(lp.ids[(start + j) % n]) for j in range(cand.chain_length)]
+    corner_ids = chain + [o if o is not None else -1 - j for j, o in enumerate(cand.other_ids)]
+    rem = corner_remainders(lp, start, cand.chain_length, cand.quad, corner_ids)
+    if rem is None:
+        raise ValueError("the quad leaves the region: no boundary angles")
+    return [math.degrees(r) for r in rem]
 
 
 def evaluate(front: Front, cand: Candidate) -> tuple[float, float]:
-    """``(eta_e, eta_b)`` of a candidate (eq. 14 and eq. 17)."""
+    """``(eta_e, eta_b)`` of a valid candidate (eq. 14 and eq. 17).
+
+    With the usual two junction angles eta_b is eq. 17 exactly; with more (a quad that splits
+    the region) it is the geometric mean of ``min(theta, 60) / 60`` over all of them, and 1
+    when the quad closes its loop.
+    """
     eta_e = float(element_quality(cand.quad[None])[0])
-    t1, t2 = junction_angles(front, cand)
-    eta_b = float(boundary_quality(t1, t2))
-    return eta_e, eta_b
+    angles = junction_angles(front, cand)
+    if not angles:
+        return eta_e, 1.0
+    factors = np.minimum(np.clip(angles, 0.0, None), 60.0) / 60.0
+    if len(angles) == 2:
+        return eta_e, float(boundary_quality(angles[0], angles[1]))
+    return eta_e, float(np.prod(factors) ** (1.0 / len(factors)))

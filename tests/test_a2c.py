@@ -1,0 +1,192 @@
+"""A2C (Algorithm 1): the TD update checked by hand, and short seeded training runs."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from freemesh.a2c import A2CConfig, ActorCritic, load, log_prob, save, td_update, train
+from freemesh.rules import Rule
+
+PENTAGON = Path(__file__).resolve().parents[1] / "domains" / "pentagon.json"
+
+
+def constant_net(b_v: float, b_mu, rule_head: bool = False, b_rule=None) -> ActorCritic:
+    """All weights and the hidden biases zero: the hidden layer outputs 0 for every state, so
+    ``V(s) = b_v``, ``mu(s) = b_mu`` (and the rule logits ``b_rule``) whatever ``s`` is."""
+    model = ActorCritic(hidden=8, rule_head=rule_head)
+    with torch.no_grad():
+        for p in model.parameters():
+            p.zero_()
+        model.critic.bias.fill_(b_v)
+        model.actor.bias.copy_(torch.tensor(b_mu))
+        if rule_head:
+            model.rule.bias.copy_(torch.tensor(b_rule))
+    return model
+
+
+def states(seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return rng.normal(size=16).astype(np.float32), rng.normal(size=16).astype(np.float32)
+
+
+def current_log_prob(model, s, a_raw, rule, std) -> float:
+    with torch.no_grad():
+        mu, _, logits = model(torch.from_numpy(s))
+        return float(log_prob(mu, logits, torch.tensor(a_raw), rule, std))
+
+
+@pytest.mark.parametrize(
+    ("r", "done"), [(0.8, False), (0.8, True), (-0.1, False), (-0.1, True), (0.05, False)]
+)
+def test_td_update_by_hand(r, done):
+    b_v, b_mu, std, gamma, lr = 0.3, [0.2, -0.4], 0.5, 0.99, 0.1
+    a_raw = np.array([1.1, 0.35], np.float32)
+    model = constant_net(b_v, b_mu)
+    optimizer = torch.optim.SGD(model.parameters(), lr=lr)
+    s, s_next = states()
+    logp_before = current_log_prob(model, s, a_raw, None, std)
+
+    out = td_update(model, optimizer, s, a_raw, None, r, s_next, done, gamma, std)
+
+    # eq. 12, V(s) = V(s') = b_v for the constant network.
+    td_error = r + gamma * b_v * (1 - done) - b_v
+    assert out["td_error"] == pytest.approx(td_error, abs=1e-6)
+    assert out["critic_loss"] == pytest.approx(0.5 * td_error**2, abs=1e-6)
+    # Critic: d(0.5 td^2)/d b_v = td * d td/d b_v = -td (V(s') is a constant target), so SGD
+    # moves b_v by +lr * td (eq. 11).
+    assert model.critic.bias.item() == pytest.approx(b_v + lr * td_error, abs=1e-6)
+    # Actor: d(-td * log N(a; mu, std))/d mu = -td * (a - mu) / std^2, so mu moves by
+    # +lr * td * (a - mu) / std^2 per coordinate (eq. 10).
+    expected_mu = np.array(b_mu) + lr * td_error * (a_raw - np.array(b_mu)) / std**2
+    np.testing.assert_allclose(model.actor.bias.detach().numpy(), expected_mu, atol=1e-6)
+    # Every weight and hidden bias gets zero gradient: the hidden layer's output is 0.
+    for name, p in model.named_parameters():
+        if name not in ("critic.bias", "actor.bias"):
+            assert torch.count_nonzero(p) == 0, name
+    # The reported log-prob is the Normal(mu, std) density of the unclipped action.
+    z = (a_raw - np.array(b_mu)) / std
+    expected_logp = float(np.sum(-0.5 * z**2 - math.log(std) - 0.5 * math.log(2 * math.pi)))
+    assert out["log_prob"] == pytest.approx(expected_logp, abs=1e-5)
+    assert logp_before == pytest.approx(expected_logp, abs=1e-5)
+    # A positive TD error makes the taken action more likely, a negative one less.
+    logp_after = current_log_prob(model, s, a_raw, None, std)
+    assert np.sign(logp_after - logp_before) == np.sign(td_error)
+
+
+def test_td_update_with_the_rule_head_by_hand():
+    b_v, b_mu, b_rule, std, gamma, lr = -0.2, [0.5, 0.5], [0.1, -0.3, 0.2, 0.0], 1.0, 0.99, 0.05
+    s, s_next = states(1)
+    a_raw = np.array([0.9, 1.4], np.float32)
+    probs = np.exp(b_rule) / np.sum(np.exp(b_rule))
+    for rule, moves_point in ((Rule.ADD_TWO, True), (Rule.CLOSE_RIGHT, False)):
+        model = constant_net(b_v, b_mu, rule_head=True, b_rule=b_rule)
+        optimizer = torch.optim.SGD(model.parameters(), lr=lr)
+        before = current_log_prob(model, s, a_raw, int(rule), std)
+        out = td_update(model, optimizer, s, a_raw, int(rule), 0.7, s_next, False, gamma, std)
+        td_error = 0.7 + gamma * b_v - b_v
+        assert out["td_error"] == pytest.approx(td_error, abs=1e-6)
+        # d log softmax(b)[k] / d b = onehot(k) - softmax(b).
+        expected = np.array(b_rule) + lr * td_error * (np.eye(4)[int(rule)] - probs)
+        np.testing.assert_allclose(model.rule.bias.detach().numpy(), expected, atol=1e-6)
+        # Rules 1 and 2 ignore the point: its log-density is not in log pi, the means stay.
+        mu = model.actor.bias.detach().numpy()
+        if moves_point:
+            np.testing.assert_allclose(mu, np.array(b_mu) + lr * td_error * (a_raw - b_mu))
+        else:
+            np.testing.assert_array_equal(mu, np.array(b_mu, np.float32))
+        assert current_log_prob(model, s, a_raw, int(rule), std) > before  # td_error > 0
+
+
+def test_network_shape():
+    model = ActorCritic()
+    assert model.shared.in_features == 16 and model.shared.out_features == 128
+    mu, v, logits = model(torch.zeros(5, 16))
+    assert mu.shape == (5, 2) and v.shape == (5,) and logits is None
+    _, _, logits = ActorCritic(rule_head=True)(torch.zeros(5, 16))
+    assert logits.shape == (5, 4)
+
+
+def test_paper_defaults():
+    cfg = A2CConfig()
+    assert (cfg.hidden, cfg.lr, cfg.gamma, cfg.action_std, cfg.action_limit) == (
+        128,
+        1e-4,
+        0.99,
+        1.0,
+        1.5,
+    )
+    assert not cfg.rule_head
+
+
+def _strip(records):
+    return [
+        {k: v for k, v in r.items() if k not in ("nodes", "quads", "qualities")} for r in records
+    ]
+
+
+@pytest.fixture(scope="module")
+def short_run():
+    cfg = A2CConfig(episodes=30, max_steps=60, seed=0)
+    return cfg, train(PENTAGON, cfg)
+
+
+def test_short_training_run_has_golden_numbers(short_run):
+    _, (_, records) = short_run
+    assert len(records) == 30
+    # Measured with torch 2.13 (CPU), seed 0, rules.DEFAULT_TOLERANCES of min_junction_deg 20 and
+    # min_area_ratio 0.05: pinned so that changes to the environment, the validity tests, the
+    # reward or the update show up (re-measure after a deliberate change).
+    assert [r["elements"] for r in records[:10]] == [7, 7, 5, 11, 10, 14, 15, 31, 21, 17]
+    assert [r["elements_q07"] for r in records[:10]] == [4, 3, 0, 4, 5, 9, 9, 15, 12, 11]
+    np.testing.assert_allclose(
+        [r["return"] for r in records[:5]],
+        [0.631856, 0.241917, -1.859958, 3.950395, 2.968489],
+        atol=1e-4,
+    )
+    for r in records:
+        assert r["steps"] == 60 and not r["terminated"]
+        assert r["elements"] == len(r["quads"]) == len(r["qualities"])
+        assert r["elements"] >= r["elements_q0"] >= r["elements_q03"] >= r["elements_q05"]
+        assert r["elements_q05"] >= r["elements_q07"]
+        assert r["elements_q07"] == np.count_nonzero(r["qualities"] > 0.7)
+        assert r["valid_steps"] <= r["steps"]
+
+
+def test_same_seed_gives_identical_records(short_run):
+    cfg, (model, records) = short_run
+    logged = []
+    model2, again = train(PENTAGON, cfg, log=logged.append)
+    assert _strip(again) == _strip(records)
+    assert len(logged) == 30 and logged[-1]["episode"] == 29
+    for a, b in zip(records, again, strict=True):
+        np.testing.assert_array_equal(a["nodes"], b["nodes"])
+        np.testing.assert_array_equal(a["quads"], b["quads"])
+        np.testing.assert_array_equal(a["qualities"], b["qualities"])
+    for p, q in zip(model.parameters(), model2.parameters(), strict=True):
+        assert torch.equal(p, q)
+    _, other = train(PENTAGON, A2CConfig(episodes=3, max_steps=60, seed=1))
+    assert _strip(other) != _strip(records[:3])
+
+
+def test_rule_head_run_and_keep_meshes_off():
+    cfg = A2CConfig(episodes=5, max_steps=40, seed=3, rule_head=True, keep_meshes=False)
+    model, records = train(PENTAGON, cfg)
+    assert model.rule is not None and len(records) == 5
+    assert "nodes" not in records[0]
+    assert all(r["steps"] == 40 for r in records)
+    assert sum(r["elements"] for r in records) > 0
+
+
+def test_save_and_load_round_trip(tmp_path):
+    torch.manual_seed(0)
+    model = ActorCritic(hidden=32, rule_head=True)
+    save(model, tmp_path / "a2c.pt", A2CConfig(hidden=32, rule_head=True))
+    again = load(tmp_path / "a2c.pt")
+    x = torch.randn(3, 16)
+    for u, v in zip(model(x), again(x), strict=True):
+        assert torch.equal(u, v)
