@@ -331,3 +331,37 @@ def _fan(ctx: _Config, ids, five: np.ndarray, nearby: _Nearby, radius: float) ->
         if len(cand):
             out[s] = nearby.xy[cand[np.argmin(dist[cand])]]
     return out
+
+
+def samples_from_episodes(
+    episodes: list[dict], cfg: ExtractionConfig | None = None, max_episodes: int | None = None
+) -> tuple[pd.DataFrame, list[dict]]:
+    """Samples from the qualifying episodes of A2C sampling (Table 5).
+
+    ``episodes`` are :func:`freemesh.a2c.train` records with their meshes. With
+    ``max_episodes`` only that many qualifying episodes are used — those with the most good
+    elements, ties to the earlier. Returns the samples and one row per episode used:
+    total elements (#TE), valid elements (#vE), samples (#eS), samples per valid element (#S2E).
+    """
+    cfg = cfg or ExtractionConfig()
+    ok = [r for r in episodes if "qualities" in r and qualifies(r["qualities"], cfg)]
+    ok.sort(key=lambda r: (-int(np.count_nonzero(r["qualities"] > cfg.threshold)), r["episode"]))
+    if max_episodes is not None:
+        ok = ok[:max_episodes]
+    frames, table = [], []
+    for r in sorted(ok, key=lambda r: r["episode"]):
+        q = np.asarray(r["qualities"])
+        df = extract_samples(r["nodes"], r["quads"], cfg, f"a2c:{r['episode']}", q)
+        valid = int(np.count_nonzero(q > cfg.threshold))
+        frames.append(df)
+        table.append(
+            {
+                "episode": r["episode"],
+                "total_elements": len(q),
+                "valid_elements": valid,
+                "samples": len(df),
+                "samples_per_valid_element": len(df) / max(valid, 1),
+            }
+        )
+    samples = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=COLUMNS)
+    return samples, table

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from freemesh import rules, state
+from freemesh import geometry, rules, state
 from freemesh.domain import Domain
 from freemesh.front import Front, Vertex
 from freemesh.mesh import Mesh
@@ -54,6 +54,8 @@ class MesherConfig:
     steps_per_vertex: int = 60
     #: "first": the first acceptable candidate in the fixed order; "best": the best by eq. 18.
     choose: str = "first"
+    #: Validity checks a depth-first search may spend on closing one small stuck loop.
+    small_loop_budget: int = 20000
     #: Bound on the number of times the search may take cuts back.
     max_backtracks: int = 200
     smoothing: str = "smart"
@@ -67,6 +69,7 @@ class MeshingStats:
     fallbacks: int = 0
     relaxed: int = 0
     backtracks: int = 0
+    closures: int = 0
     rule_counts: dict[int, int] = field(default_factory=lambda: {int(r): 0 for r in Rule})
 
 
@@ -106,6 +109,7 @@ def mesh_domain(domain: Domain, policy, config: MesherConfig | None = None, seed
             "fallbacks": stats.fallbacks,
             "relaxed": stats.relaxed,
             "backtracks": stats.backtracks,
+            "star_closures": stats.closures,
             "rules": {Rule(k).name: v for k, v in stats.rule_counts.items()},
         },
     )
@@ -142,6 +146,12 @@ def extract_all(front: Front, policy, cfg: MesherConfig) -> MeshingStats:
             stats.relaxed += 1
             cfg_relaxed = replace(cfg, tolerances=relaxed)
             cand = _search(front, policy, cfg_relaxed, offsets, 0.0, None, banned)
+        if cand is None and (
+            _star_closure(front, cfg.tolerances, keys)
+            or _solve_small_loop(front, relaxed, keys, cfg.small_loop_budget)
+        ):
+            stats.closures += 1
+            continue
         if cand is None:
             if stats.backtracks >= cfg.max_backtracks or not front.can_undo():
                 sizes = sorted((len(lp) for lp in front.loops), reverse=True)
@@ -335,6 +345,132 @@ def _small_loop_closure(front: Front, tol: Tolerances, banned) -> Candidate | No
             if best is not None:
                 return best
     return None
+
+
+def _star_closure(front: Front, tol: Tolerances, keys: list) -> bool:
+    """Fill a small stuck loop with a star of quads round one new interior point.
+
+    For a loop of ``n`` (even, at most 12) vertices, the quads ``(v_2i, v_2i+1, v_2i+2, c)``
+    around a centre ``c`` tile it when every one is strictly convex and counter-clockwise and
+    their areas add up to the loop's. Both alternations and a grid of centres inside the loop
+    are tried; the tiling with the best worst quad is cut directly (it is checked here, as a
+    whole, rather than quad by quad against the front).
+    """
+    for k in sorted(range(len(front.loops)), key=lambda k: len(front.loops[k])):
+        lp = front.loops[k]
+        n = len(lp)
+        if n > 12 or n % 2:
+            continue
+        pts = lp.pts
+        area = lp.area
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        g = np.linspace(0.1, 0.9, 9)
+        grid = lo + (hi - lo) * np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
+        centres = np.vstack([pts.mean(axis=0), grid])
+        best, best_q = None, 0.0
+        for offset in (0, 1):
+            idx = [(offset + 2 * t + j) % n for t in range(n // 2) for j in range(3)]
+            tri = pts[idx].reshape(n // 2, 3, 2)
+            for c in centres:
+                quads = np.concatenate([tri, np.broadcast_to(c, (n // 2, 1, 2))], axis=1)
+                areas = 0.5 * np.einsum(
+                    "ij,ij->i",
+                    quads[:, 0] - quads[:, 2],
+                    (quads[:, 1] - quads[:, 3]) @ [[0, -1], [1, 0]],
+                )
+                if not np.all(areas > 0) or abs(areas.sum() - area) > 1e-9 * abs(area):
+                    continue
+                if not all(_convex(qd, tol) for qd in quads):
+                    continue
+                worst = float(element_quality(quads).min())
+                if worst > best_q:
+                    best, best_q = (offset, c), worst
+        if best is None:
+            continue
+        offset, c = best
+        # Cut the star quad by quad: rule 0 at each v_2i+1 onto the centre (new, then shared).
+        ids = [int(i) for i in lp.ids]
+        centre: int | np.ndarray = c
+        for t in range(n // 2):
+            a, b, cc = (ids[(offset + 2 * t + j) % n] for j in range(3))
+            pos = int(np.flatnonzero(front.loops[k].ids == b)[0])
+            front.cut((k, pos), 1, 1, [centre])
+            keys.append(("star", a, b, cc))
+            if t == 0:
+                centre = front.n_nodes - 1
+        return True
+    return False
+
+
+def _solve_small_loop(front: Front, tol: Tolerances, keys: list, budget: int) -> bool:
+    """Close the smallest stuck loop (at most 10 vertices) by a bounded depth-first search.
+
+    At every level the search tries, at each vertex of the loop, the closing rules, connections
+    to every other vertex and edge of the loop, and new points on a grid inside it, in order of
+    eq. 18; it undoes dead ends and stops at the first complete tiling or when ``budget``
+    validity checks are spent (leaving the front as it was).
+    """
+    small = [k for k in range(len(front.loops)) if len(front.loops[k]) <= 10]
+    if not small:
+        return False
+    k = min(small, key=lambda k: len(front.loops[k]))
+    target_ids = set(front.loops[k].ids.tolist())
+    spent = [0]
+    made: list = []
+
+    def loop_index() -> int | None:
+        # The loops descending from the stuck one share its vertices.
+        for j, lp in enumerate(front.loops):
+            if target_ids & set(lp.ids.tolist()):
+                return j
+        return None
+
+    def dfs(depth: int) -> bool:
+        j = loop_index()
+        if j is None:
+            return True  # the stuck loop is filled
+        if depth > 8 or spent[0] > budget:
+            return False
+        lp = front.loops[j]
+        options = []
+        for i in range(len(lp)):
+            for cand in _loop_candidates(front, (j, i), tol):
+                spent[0] += 1
+                if rules.check(front, cand, tol).ok:
+                    options.append((-_reward(front, cand), len(options), cand))
+        options.sort(key=lambda t: (t[0], t[1]))
+        for _, _, cand in options[:6]:
+            made.append(_key(front, cand))
+            rules.apply(front, cand)
+            target_ids.update(int(x) for x in front.elements[-1])
+            if dfs(depth + 1):
+                return True
+            front.undo()
+            made.pop()
+        return False
+
+    if dfs(0):
+        keys.extend(made)
+        return True
+    return False
+
+
+def _loop_candidates(front: Front, v: Vertex, tol: Tolerances):
+    k, i = v
+    lp = front.loops[k]
+    n = len(lp)
+    yield rules.propose(front, v, Rule.CLOSE_RIGHT, None, tol)
+    yield rules.propose(front, v, Rule.CLOSE_LEFT, None, tol)
+    for j in range(n):
+        if (j - i) % n in (0, 1, n - 1):
+            continue
+        yield rules.propose(front, v, Rule.ADD_VERTEX, lp.pts[j], tol)
+        yield rules.propose(front, v, Rule.ADD_TWO, lp.pts[j], tol, second=lp.pts[(j + 1) % n])
+    lo, hi = lp.pts.min(axis=0), lp.pts.max(axis=0)
+    g = np.linspace(0.15, 0.85, 6)
+    for p in lo + (hi - lo) * np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2):
+        if geometry.points_in_ring(p[None], lp.pts)[0]:
+            yield rules.propose(front, v, Rule.ADD_VERTEX, p, tol)
 
 
 def _convex(quad: np.ndarray, tol: Tolerances) -> bool:

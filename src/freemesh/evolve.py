@@ -1,0 +1,80 @@
+"""Self-evolution (paper Fig. 22, step 2; Table 6): the FNN learns from its own meshes.
+
+One round: the current policy meshes the evolution domains, experience extraction turns the good
+elements of those meshes into samples, the samples join the growing sample set, and the FNN is
+trained again on all of it. Meshing in a round uses the mesher's ``search`` mode (``"best"`` by
+default): at every step the policy's prediction competes with the mesher's fallback candidates
+and the best by eq. 18 is kept, so the policy learns from meshes a little better than it makes
+by itself — the paper's self-evolution with a search-improved teacher (policy improvement by
+search). ``search="first"`` is the paper's plain variant.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import pandas as pd
+
+from freemesh.domain import Domain
+from freemesh.experience import ExtractionConfig, extract_samples
+from freemesh.fnn import FNNConfig, train_fnn
+from freemesh.mesher import MesherConfig, MeshingError, mesh_domain
+from freemesh.policy import MLPPolicy
+from freemesh.quality import element_quality
+
+
+@dataclass(frozen=True)
+class EvolveConfig:
+    search: str = "best"  #: mesher mode while evolving: "best" (search-improved) or "first"
+    mesher: MesherConfig = field(default_factory=MesherConfig)
+    extraction: ExtractionConfig = field(default_factory=ExtractionConfig)
+    fnn: FNNConfig = field(default_factory=FNNConfig)
+    max_samples: int = 400_000  #: cap on the growing sample set (newest rounds kept)
+
+
+def evolve_round(
+    policy: MLPPolicy,
+    samples: pd.DataFrame,
+    domains: list[Domain],
+    round_index: int,
+    cfg: EvolveConfig,
+    log: Callable[[dict], None] | None = None,
+) -> tuple[MLPPolicy, pd.DataFrame, dict]:
+    """One round; returns the retrained policy, the grown sample set and the round's record."""
+    mesher_cfg = replace(cfg.mesher, choose=cfg.search)
+    new: list[pd.DataFrame] = []
+    total = valid = failed = 0
+    for domain in domains:
+        try:
+            mesh = mesh_domain(domain, policy, mesher_cfg)
+        except MeshingError:
+            failed += 1
+            continue
+        q = element_quality(mesh.quad_points())
+        total += len(q)
+        valid += int(np.count_nonzero(q > cfg.extraction.threshold))
+        source = f"r{round_index}:{domain.name}"
+        new.append(extract_samples(mesh.nodes, mesh.quads, cfg.extraction, source, q))
+    fresh = pd.concat(new, ignore_index=True) if new else samples.iloc[:0]
+    grown = pd.concat([samples, fresh], ignore_index=True)
+    if len(grown) > cfg.max_samples:
+        grown = grown.iloc[-cfg.max_samples :].reset_index(drop=True)
+    fnn_cfg = replace(cfg.fnn, seed=cfg.fnn.seed + round_index)
+    new_policy, history = train_fnn(grown, fnn_cfg)
+    record = {
+        "round": round_index,
+        "total_elements": total,
+        "valid_elements": valid,
+        "samples": len(fresh),
+        "samples_total": len(grown),
+        "failed_domains": failed,
+        "val_loss": new_policy.meta["val_loss"],
+        "val_type_accuracy": new_policy.meta["val_type_accuracy"],
+        "val_point_rmse": new_policy.meta["val_point_rmse"],
+        "epochs": len(history),
+    }
+    if log:
+        log(record)
+    return new_policy, grown, record
