@@ -42,14 +42,16 @@ class Loop:
         self.ids = np.asarray(ids, dtype=np.int64)
         self.ids.setflags(write=False)
         self.pts = nodes[self.ids]
-        self.nxt = np.roll(self.pts, -1, axis=0)
+        self.nxt = np.concatenate((self.pts[1:], self.pts[:1]))
         # Edge bounding boxes as (xmin, ymin, -xmax, -ymax) rows: one comparison against
         # (hi_x, hi_y, -lo_x, -lo_y) tells which edges may meet a box.
         self.box = np.ascontiguousarray(
             np.concatenate([np.minimum(self.pts, self.nxt).T, -np.maximum(self.pts, self.nxt).T])
         )
         # One row per edge, (ax, ay, bx, by, id_a, id_b), for the exact tests on a few edges.
-        self.edges = np.column_stack([self.pts, self.nxt, self.ids, np.roll(self.ids, -1)])
+        self.edges = np.column_stack(
+            [self.pts, self.nxt, self.ids, np.concatenate((self.ids[1:], self.ids[:1]))]
+        )
         self._angles: np.ndarray | None = None
 
     def __len__(self) -> int:
@@ -59,7 +61,7 @@ class Loop:
     def angles(self) -> np.ndarray:
         """Interior angles in radians at every vertex (vectorised, cached)."""
         if self._angles is None:
-            self._angles = geometry.interior_angles(self.pts)
+            self._angles = geometry.interior_angles(self.pts, self.nxt)
         return self._angles
 
     @property
@@ -208,31 +210,45 @@ class Front:
         k, i = v
         lp = self.loops[k]
         n = len(lp)
-        p0 = lp.pts[i]
-        a = lp.pts[(i + 1) % n] - p0
+        p0x, p0y = lp.pts[i].tolist()
+        ax, ay = lp.nxt[i].tolist()
+        ax, ay = ax - p0x, ay - p0y
         width = float(lp.angles[i])
-        base = float(math.hypot(a[0], a[1]))
-        r = radius * base
-        d = lp.pts - p0
-        dist = np.hypot(d[:, 0], d[:, 1])
-        phi = np.arctan2(a[0] * d[:, 1] - a[1] * d[:, 0], d @ a)
-        phi = np.where(phi < 0.0, phi + geometry.TWO_PI, phi)
-        # Points on the wedge's bounding rays (the front continuing straight) belong to it.
-        phi = np.where(phi > geometry.TWO_PI - 1e-9, 0.0, phi)
-        inside = phi <= width * (1.0 + 1e-9)
-        sector = np.minimum((phi * (n_sectors / width)).astype(np.int64), n_sectors - 1)
-        ok = (dist <= r * (1.0 + 1e-9)) & (dist > 0.0) & inside
-        near = (np.arange(n) - i) % n
-        ok &= (near > 2) & (near < n - 2)
+        r = radius * math.hypot(ax, ay)
+        # Only the few vertices within the radius's bounding box need a closer look.
+        dx = lp.pts[:, 0] - p0x
+        dy = lp.pts[:, 1] - p0y
+        near = np.flatnonzero((np.abs(dx) <= r) & (np.abs(dy) <= r))
+        best = [(math.inf, -1)] * n_sectors
+        r_tol = r * (1.0 + 1e-9)
+        w_tol = width * (1.0 + 1e-9)
+        for j, x, y in zip(near.tolist(), dx[near].tolist(), dy[near].tolist(), strict=True):
+            offset = (j - i) % n
+            if offset <= 2 or offset >= n - 2:
+                continue  # P_0 and P_l2 .. P_r2 themselves
+            dist = math.hypot(x, y)
+            if dist == 0.0 or dist > r_tol:
+                continue
+            phi = math.atan2(ax * y - ay * x, ax * x + ay * y)
+            if phi < 0.0:
+                phi += geometry.TWO_PI
+            if phi > geometry.TWO_PI - 1e-9:
+                phi = 0.0  # on the ray along P_0 -> P_r1
+            if phi > w_tol:
+                continue
+            s = min(int(phi * n_sectors / width), n_sectors - 1)
+            if dist < best[s][0]:
+                best[s] = (dist, j)
         out = np.empty((n_sectors, 2))
-        theta0 = math.atan2(a[1], a[0])
+        theta0 = math.atan2(ay, ax)
         for s in range(n_sectors):
-            cand = np.flatnonzero(ok & (sector == s))
-            if len(cand):
-                out[s] = lp.pts[cand[np.argmin(dist[cand])]]
+            if best[s][1] >= 0:
+                out[s] = lp.pts[best[s][1]]
             else:
+                # Points on the wedge's bounding rays (the front going on straight) belong to
+                # it; an empty sector gives its bisector at the full radius.
                 t = theta0 + (s + 0.5) * width / n_sectors
-                out[s] = p0 + r * np.array([math.cos(t), math.sin(t)])
+                out[s] = (p0x + r * math.cos(t), p0y + r * math.sin(t))
         return out
 
     # ------------------------------------------------------------------ update

@@ -36,17 +36,21 @@ def polygon_areas(polys: np.ndarray) -> np.ndarray:
     return 0.5 * np.sum(x * np.roll(y, -1, axis=-1) - np.roll(x, -1, axis=-1) * y, axis=-1)
 
 
-def interior_angles(ring: np.ndarray) -> np.ndarray:
+def interior_angles(ring: np.ndarray, following: np.ndarray | None = None) -> np.ndarray:
     """Interior angle (radians, in ``(0, 2*pi]``) at every vertex of a CCW ring.
 
     The angle at vertex ``i`` is swept counter-clockwise from the edge towards ``i+1`` to the edge
     towards ``i-1``, which is the side the interior lies on. A vertex whose two neighbours lie in
     the same direction (the far end of a slit walked twice) gets ``2*pi``: the region surrounds it.
+    ``following`` may pass ``ring`` rolled by one (``ring[i+1]`` at ``i``) when it is at hand.
     """
-    nxt = np.roll(ring, -1, axis=0) - ring
-    prv = np.roll(ring, 1, axis=0) - ring
-    ang = np.arctan2(cross2(nxt, prv), np.einsum("ij,ij->i", nxt, prv))
-    ang = np.where(ang <= 0.0, ang + TWO_PI, ang)
+    if following is None:
+        following = np.concatenate((ring[1:], ring[:1]))
+    nxt = following - ring
+    prv = -np.concatenate((nxt[-1:], nxt[:-1]))  # from each vertex back to its predecessor
+    nx, ny, px, py = nxt[:, 0], nxt[:, 1], prv[:, 0], prv[:, 1]
+    ang = np.arctan2(nx * py - ny * px, nx * px + ny * py)
+    ang[ang <= 0.0] += TWO_PI
     return ang
 
 

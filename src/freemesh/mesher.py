@@ -30,7 +30,7 @@ from freemesh import geometry, rules, state
 from freemesh.domain import Domain
 from freemesh.front import Front, Vertex
 from freemesh.mesh import Mesh
-from freemesh.quality import element_quality
+from freemesh.quality import element_quality, quad_quality
 from freemesh.rules import Candidate, Rule, Tolerances
 from freemesh.smoothing import smooth
 
@@ -321,7 +321,7 @@ def _candidates(front, v, ranking, point, frame, offsets, tol):
 
 
 def _quality(cand: Candidate) -> float:
-    return float(element_quality(cand.quad[None])[0])
+    return quad_quality(cand.quad)
 
 
 def _small_loop_closure(front: Front, tol: Tolerances, banned) -> Candidate | None:

@@ -6,6 +6,8 @@ All qualities lie in ``[0, 1]``, 1 being best; an inverted or degenerate quad ha
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from freemesh.geometry import corner_angles, polygon_areas
@@ -44,12 +46,15 @@ def element_quality(quads: np.ndarray) -> np.ndarray:
     return np.where(area > 0.0, eta_e, 0.0)
 
 
-def boundary_quality(theta_1: float | np.ndarray, theta_2: float | np.ndarray) -> np.ndarray:
+def boundary_quality(theta_1, theta_2):
     """``eta_b`` of eq. 17 from the two new boundary angles in degrees (Fig. 15).
 
     ``theta_k`` are the interior angles of the *remaining* region at the two front vertices where
     the element's new edges meet the old front; angles of 60 degrees or more are not penalised.
     """
+    if np.isscalar(theta_1) and np.isscalar(theta_2):
+        t1, t2 = max(float(theta_1), 0.0), max(float(theta_2), 0.0)
+        return math.sqrt(min(t1, 60.0) / 60.0 * min(t2, 60.0) / 60.0)
     t1 = np.clip(np.asarray(theta_1, dtype=np.float64), 0.0, None)
     t2 = np.clip(np.asarray(theta_2, dtype=np.float64), 0.0, None)
     return np.sqrt((np.minimum(t1, 60.0) / 60.0) * (np.minimum(t2, 60.0) / 60.0))
@@ -60,3 +65,30 @@ def reward(eta_e: float, eta_b: float, valid: bool = True) -> float:
     if not valid:
         return INVALID_REWARD
     return float(np.sqrt(max(eta_e, 0.0) * max(eta_b, 0.0)))
+
+
+def quad_quality(quad: np.ndarray) -> float:
+    """``eta_e`` (eq. 14) of one CCW quad ``(4, 2)`` with plain floats.
+
+    The same formula as :func:`element_quality`, without numpy's per-call overhead, for the
+    mesher's inner loop (a test keeps the two equal).
+    """
+    x, y = quad[:, 0].tolist(), quad[:, 1].tolist()
+    area = 0.5 * ((x[0] - x[2]) * (y[1] - y[3]) - (x[1] - x[3]) * (y[0] - y[2]))
+    if area <= 0.0:
+        return 0.0
+    root = math.sqrt(area)
+    qe = 1.0
+    qa = 1.0
+    for j in range(4):
+        ux, uy = x[j] - x[j - 1], y[j] - y[j - 1]  # edge into corner j
+        wx, wy = x[(j + 1) % 4] - x[j], y[(j + 1) % 4] - y[j]  # edge out of it
+        length = math.hypot(wx, wy)
+        if length == 0.0:
+            return 0.0
+        qe *= min(length, root) / max(length, root)
+        # interior angle at corner j: between the edge back to j-1 and the edge on to j+1
+        ang = math.degrees(math.atan2(wy * ux - wx * uy, -(wx * ux + wy * uy)))
+        ang = ang + 360.0 if ang < 0.0 else ang
+        qa *= max(1.0 - abs(ang - 90.0) / 90.0, 0.0)
+    return math.sqrt(qe**0.25 * qa**0.25)

@@ -29,7 +29,7 @@ import numpy as np
 
 from freemesh import geometry
 from freemesh.front import Front, Vertex
-from freemesh.quality import boundary_quality, element_quality
+from freemesh.quality import boundary_quality, quad_quality
 
 
 class Rule(IntEnum):
@@ -132,7 +132,9 @@ def propose(
     n = len(lp)
     chain_pos = [(i - before + j) % n for j in range(before + after + 1)]
     chain = lp.pts[chain_pos]
-    size = float(np.mean(np.linalg.norm(np.diff(chain, axis=0), axis=1)))
+    cx, cy = chain[:, 0].tolist(), chain[:, 1].tolist()
+    size = sum(math.hypot(cx[j + 1] - cx[j], cy[j + 1] - cy[j]) for j in range(len(cx) - 1))
+    size /= len(cx) - 1
     if rule in (Rule.CLOSE_RIGHT, Rule.CLOSE_LEFT):
         return Candidate(rule, vertex, before, after, (), chain.copy(), size)
     if point is None:
@@ -156,10 +158,14 @@ def _snap_target(
     front: Front, vertex: Vertex, chain_pos: list[int], q: np.ndarray, tol: float
 ) -> int | None:
     lp = front.loops[vertex[0]]
-    d = np.hypot(lp.pts[:, 0] - q[0], lp.pts[:, 1] - q[1])
-    d[chain_pos] = np.inf
-    j = int(np.argmin(d))
-    if d[j] > tol:
+    qx, qy = float(q[0]), float(q[1])
+    # Squared distances with plain subtraction: cheaper than hypot, same argmin.
+    dx = lp.pts[:, 0] - qx
+    dy = lp.pts[:, 1] - qy
+    d2 = dx * dx + dy * dy
+    d2[chain_pos] = np.inf
+    j = int(np.argmin(d2))
+    if d2[j] > tol * tol:
         return None
     node = int(lp.ids[j])
     if np.count_nonzero(lp.ids == node) != 1:
@@ -418,11 +424,11 @@ def evaluate(front: Front, cand: Candidate) -> tuple[float, float]:
     the region) it is the geometric mean of ``min(theta, 60) / 60`` over all of them, and 1
     when the quad closes its loop.
     """
-    eta_e = float(element_quality(cand.quad[None])[0])
+    eta_e = quad_quality(cand.quad)
     angles = junction_angles(front, cand)
     if not angles:
         return eta_e, 1.0
-    factors = np.minimum(np.clip(angles, 0.0, None), 60.0) / 60.0
     if len(angles) == 2:
         return eta_e, float(boundary_quality(angles[0], angles[1]))
-    return eta_e, float(np.prod(factors) ** (1.0 / len(factors)))
+    prod = math.prod(min(max(a, 0.0), 60.0) / 60.0 for a in angles)
+    return eta_e, prod ** (1.0 / len(angles))

@@ -51,24 +51,28 @@ def smooth(
     edges = _edges(quads)
     deg = np.bincount(edges.ravel(), minlength=n).astype(np.float64)
     free = ~np.asarray(fixed, dtype=bool) & (deg > 0)
-    # quads around each node, for the smart test and the reverts
-    node_quads = np.repeat(np.arange(len(quads)), 4)
+    # The quads around each node, sorted by node, for per-node minima with reduceat.
     node_of = quads.ravel()
+    order = np.argsort(node_of, kind="stable")
+    quad_of = (np.arange(len(node_of)) // 4)[order]
+    used, starts = np.unique(node_of[order], return_index=True)
+    a, b = edges[:, 0], edges[:, 1]
+    q_old = element_quality(x[quads]) if method == "smart" else None
     for _ in range(iterations):
-        acc = np.zeros_like(x)
-        np.add.at(acc, edges[:, 0], x[edges[:, 1]])
-        np.add.at(acc, edges[:, 1], x[edges[:, 0]])
-        target = acc / np.maximum(deg, 1.0)[:, None]
+        sx = np.bincount(a, weights=x[b, 0], minlength=n) + np.bincount(
+            b, weights=x[a, 0], minlength=n
+        )
+        sy = np.bincount(a, weights=x[b, 1], minlength=n) + np.bincount(
+            b, weights=x[a, 1], minlength=n
+        )
+        target = np.stack([sx, sy], axis=1) / np.maximum(deg, 1.0)[:, None]
         trial = x.copy()
         trial[free] = (1.0 - relax) * x[free] + relax * target[free]
         if method == "smart":
-            q_old = element_quality(x[quads])
             q_new = element_quality(trial[quads])
-            worst_old = np.full(n, np.inf)
-            worst_new = np.full(n, np.inf)
-            np.minimum.at(worst_old, node_of, q_old[node_quads])
-            np.minimum.at(worst_new, node_of, q_new[node_quads])
-            keep = worst_new < worst_old - 1e-12
+            worst_old = np.minimum.reduceat(q_old[quad_of], starts)
+            worst_new = np.minimum.reduceat(q_new[quad_of], starts)
+            keep = used[worst_new < worst_old - 1e-12]
             trial[keep] = x[keep]
         # Put back the nodes of every quad the sweep would make invalid, until none is.
         was_ok = _convex_ok(x, quads, min_sine)
@@ -80,7 +84,9 @@ def smooth(
             trial[back] = x[back]
         else:
             trial = x
-        if np.allclose(trial, x, rtol=0.0, atol=0.0):
+        if np.array_equal(trial, x):
             break
         x = trial
+        if method == "smart":
+            q_old = element_quality(x[quads])
     return x
