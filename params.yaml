@@ -1,5 +1,49 @@
-# Stage parameters. Issue 4 composes this file from conf/ with Hydra; until then it is edited
-# by hand. Each stage reads only its own section.
+# Stage parameters (the default profile: the configuration that trains the shipped policy).
+# Each stage reads only its own section. The pipeline issue composes this file from conf/.
+a2c:
+  domains: [domains/pentagon.json]
+  episodes: 1000
+  max_steps: 200
+  rule_head: true
+  hidden: 128
+  lr: 0.0001
+  gamma: 0.99
+  action_std: 1.0
+  action_limit: 1.5
+  optimizer: adam
+  keep_meshes: true
+  seed: 0
+extraction:
+  threshold: 0.7
+  min_elements: 20
+  max_episodes: 40
+  max_neighbours: 8
+  second_ring_draws: 2
+  deduplicate: true
+  fan_radius: 3.0
+  seed: 0
+fnn:
+  hidden: [64, 128, 64, 32, 16]
+  loss: classify
+  lr: 0.001
+  batch_size: 512
+  max_epochs: 100
+  patience: 12
+  val_fraction: 0.15
+  point_weight: 1.0
+  seed: 0
+  threads: 2
+evolve:
+  rounds: 3
+  search: best
+  max_samples: 400000
+  domains:
+    - domains/pentagon.json
+    - domains/bracket.json
+    - domains/bottleneck.json
+    - domains/wedge.json
+    - domains/uneven.json
+    - domains/plate_hole.json
 baselines:
   seed: 0
   methods: [blossom, delquad]

@@ -151,3 +151,70 @@ def test_console_script_runs(tmp_path):
     )
     assert proc.returncode == 2
     assert proc.stderr.strip().startswith("error: domain file")
+
+
+@pytest.fixture(scope="module")
+def small_policy(tmp_path_factory):
+    from test_experience import grid_mesh
+
+    from freemesh.experience import ExtractionConfig, extract_samples
+    from freemesh.fnn import FNNConfig, train_fnn
+
+    nodes, quads = grid_mesh(5, 5)
+    samples = extract_samples(nodes, quads, ExtractionConfig(min_elements=5, second_ring_draws=0))
+    policy, _ = train_fnn(samples, FNNConfig(hidden=(16,), max_epochs=10, threads=1))
+    path = tmp_path_factory.mktemp("policy") / "p.npz"
+    policy.save(path)
+    return path
+
+
+@pytest.mark.parametrize("kind", sorted(BAD_DOMAINS))
+def test_mesh_refuses_bad_domains(tmp_path, capsys, small_policy, kind):
+    domain = bad_domain(tmp_path, kind)
+    out = tmp_path / "out.msh"
+    code, _, err = run(["mesh", domain, "-o", out, "--model", small_policy], capsys)
+    assert code == 2 and len(err.splitlines()) == 1 and err.startswith("error: ")
+    assert not out.exists()
+
+
+def test_mesh_writes_an_all_quad_mesh_with_timing(tmp_path, capsys, small_policy):
+    dom = tmp_path / "rect.json"
+    dom.write_text(json.dumps({"name": "rect", "outer": grid_rectangle(6, 3).tolist()}))
+    out = tmp_path / "mesh.json"
+    code, _, err = run(["mesh", dom, "-o", out, "--model", small_policy, "--seed", "3"], capsys)
+    assert code == 0, err
+    data = json.loads(out.read_text())
+    assert data["triangles"] == [] and len(data["quads"]) > 0
+    from freemesh.mesh_io import read_mesh
+
+    assert read_mesh(out).area() == pytest.approx(18.0)
+    assert data["meta"]["method"] == "freemesh" and data["meta"]["seed"] == 3
+    assert data["meta"]["seconds"] > 0
+    for ext in (".msh", ".vtu", ".inp"):
+        assert (
+            run(["mesh", dom, "-o", tmp_path / f"m{ext}", "--model", small_policy], capsys)[0] == 0
+        )
+
+
+def test_mesh_refuses_odd_boundary_on_request_and_a_bad_model(tmp_path, capsys, small_policy):
+    dom = tmp_path / "odd.json"
+    dom.write_text("[[0, 0], [2, 0], [2, 1], [1, 1.5], [0, 1]]")
+    code, _, err = run(
+        [
+            "mesh",
+            dom,
+            "-o",
+            tmp_path / "m.json",
+            "--odd-boundary",
+            "error",
+            "--model",
+            small_policy,
+        ],
+        capsys,
+    )
+    assert code == 2 and "odd" in err
+    bad = tmp_path / "bad.npz"
+    bad.write_text("nope")
+    code, _, err = run(["mesh", dom, "-o", tmp_path / "m.json", "--model", bad], capsys)
+    assert code == 2 and err.startswith("error: ") and len(err.splitlines()) == 1
+    assert not (tmp_path / "m.json").exists()

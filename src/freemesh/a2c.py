@@ -263,3 +263,16 @@ def load(path: str | Path) -> ActorCritic:
     model = ActorCritic(**meta["arch"])
     model.load_state_dict(blob["state_dict"])
     return model
+
+
+def summary(records: list[dict], window: int = 100) -> dict:
+    """Fig. 25's four counts (and return, elements) averaged over the first and last episodes."""
+    keys = ["return", "elements", "elements_q0", "elements_q03", "elements_q05", "elements_q07"]
+    w = min(window, len(records))
+    out: dict = {"episodes": len(records), "window": w}
+    for part, chunk in (("first", records[:w]), ("last", records[-w:])):
+        for k in keys:
+            out[f"{part}_{k}"] = float(np.mean([r[k] for r in chunk])) if chunk else 0.0
+    out["qualifying_episodes"] = int(sum(r["elements_q07"] > 20 for r in records))
+    out["finished_episodes"] = int(sum(bool(r.get("terminated")) for r in records))
+    return out

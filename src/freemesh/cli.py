@@ -34,6 +34,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"freemesh {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
+    p = sub.add_parser("mesh", help="mesh a domain with all quads (the learned policy)")
+    p.add_argument("domain", type=Path)
+    p.add_argument("-o", "--output", type=Path, required=True)
+    p.add_argument("--model", type=Path, default=None, help="policy file (default: shipped)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--odd-boundary", choices=["split", "error"], default="split")
+    p.set_defaults(run=cmd_mesh)
+
     p = sub.add_parser("check", help="validate a domain file and summarise it")
     p.add_argument("domain", type=Path)
     p.add_argument("--odd-boundary", choices=["split", "error"], default="split")
@@ -71,9 +79,15 @@ def main(argv: list[str] | None = None) -> int:
         # Known bad-input errors carry their own one-line message.
         from freemesh.domain import DomainError
         from freemesh.mesh_io import MeshFormatError
+        from freemesh.policy import PolicyError
 
-        if isinstance(exc, DomainError | MeshFormatError):
+        if isinstance(exc, DomainError | MeshFormatError | PolicyError):
             return _fail(str(exc))
+        from freemesh.mesher import MeshingError
+
+        if isinstance(exc, MeshingError):
+            print(f"error: meshing failed: {exc}", file=sys.stderr)
+            return 1
         from freemesh.baselines import BaselineError
 
         if isinstance(exc, BaselineError):
@@ -130,6 +144,21 @@ def cmd_check(args: argparse.Namespace) -> int:
         f"  segment length: min {lengths.min():.4g}, median {float(np.median(lengths)):.4g}, "
         f"max {lengths.max():.4g}"
     )
+    return 0
+
+
+def cmd_mesh(args: argparse.Namespace) -> int:
+    from freemesh.domain import load_domain
+    from freemesh.mesh_io import SUPPORTED_EXTENSIONS, write_mesh
+    from freemesh.mesher import mesh_domain
+    from freemesh.policy import MLPPolicy, load_shipped_policy
+
+    check_output_path(args.output, SUPPORTED_EXTENSIONS)
+    policy = MLPPolicy.load(args.model) if args.model else load_shipped_policy()
+    domain = load_domain(args.domain, odd_boundary=args.odd_boundary)
+    _warn(domain.warnings)
+    mesh = mesh_domain(domain, policy, seed=args.seed)
+    write_mesh(mesh, args.output)
     return 0
 
 

@@ -77,9 +77,9 @@ def train_fnn(
         raise ValueError("need at least two samples to train")
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
-    x = samples[STATE_COLUMNS].to_numpy(np.float32)
-    rule = samples["type"].to_numpy(np.int64)
-    point = samples[["x", "y"]].to_numpy(np.float32)
+    x = samples[STATE_COLUMNS].to_numpy(np.float32, copy=True)
+    rule = samples["type"].to_numpy(np.int64, copy=True)
+    point = samples[["x", "y"]].to_numpy(np.float32, copy=True)
     held = split_by_element(samples, cfg.val_fraction, cfg.seed)
     train = ~held
     mean = x[train].mean(axis=0)
@@ -106,7 +106,7 @@ def train_fnn(
             opt.zero_grad()
             loss.backward()
             opt.step()
-            total += float(loss) * len(b)
+            total += loss.item() * len(b)
         record = {"epoch": epoch, "loss": total / max(len(tr_idx), 1)}
         record |= _evaluate(net, xs, rule_t, point_t, va_idx if len(va_idx) else tr_idx, cfg)
         history.append(record)

@@ -50,12 +50,15 @@ class MesherConfig:
     #: Radii (local units) of the rings of fallback points around the predicted point.
     rings: tuple[float, ...] = (0.15, 0.35, 0.6)
     ring_points: int = 8
-    #: Step bound: this many steps per boundary vertex, plus 1,000.
+    #: Step bound: this many steps per boundary vertex, plus ``max_steps_extra``.
     steps_per_vertex: int = 60
+    max_steps_extra: int = 1000
     #: "first": the first acceptable candidate in the fixed order; "best": the best by eq. 18.
     choose: str = "first"
     #: Validity checks a depth-first search may spend on closing one small stuck loop.
     small_loop_budget: int = 20000
+    #: Work bound: validity checks per boundary vertex (plus 100,000) before giving up.
+    checks_per_vertex: int = 2000
     #: Bound on the number of times the search may take cuts back.
     max_backtracks: int = 200
     smoothing: str = "smart"
@@ -70,6 +73,8 @@ class MeshingStats:
     relaxed: int = 0
     backtracks: int = 0
     closures: int = 0
+    checks: int = 0
+    budget: int = 0
     rule_counts: dict[int, int] = field(default_factory=lambda: {int(r): 0 for r in Rule})
 
 
@@ -123,8 +128,9 @@ def extract_all(front: Front, policy, cfg: MesherConfig) -> MeshingStats:
     the search goes another way; the bans of deeper states are forgotten.
     """
     stats = MeshingStats()
+    stats.budget = cfg.checks_per_vertex * front.n_front_vertices() + 100_000
     offsets = _ring_offsets(cfg.rings, cfg.ring_points)
-    max_steps = cfg.steps_per_vertex * front.n_front_vertices() + 1000
+    max_steps = cfg.steps_per_vertex * front.n_front_vertices() + cfg.max_steps_extra
     relaxed = replace(
         cfg.tolerances, min_gap=cfg.tolerances.min_gap / 3, min_corner_deg=0.5, min_junction_deg=5.0
     )
@@ -133,6 +139,12 @@ def extract_all(front: Front, policy, cfg: MesherConfig) -> MeshingStats:
     depth = 1
     while not front.done:
         stats.steps += 1
+        if stats.checks > stats.budget:
+            raise MeshingError(
+                f"gave up after {stats.checks} validity checks: {front.n_front_vertices()} "
+                f"front vertices left in {len(front.loops)} loop(s), "
+                f"{len(front.elements)} quads made, {stats.backtracks} backtracks"
+            )
         if stats.steps > max_steps:
             raise MeshingError(
                 f"no end after {max_steps} steps: {front.n_front_vertices()} front vertices left "
@@ -145,10 +157,10 @@ def extract_all(front: Front, policy, cfg: MesherConfig) -> MeshingStats:
         if cand is None:
             stats.relaxed += 1
             cfg_relaxed = replace(cfg, tolerances=relaxed)
-            cand = _search(front, policy, cfg_relaxed, offsets, 0.0, None, banned)
+            cand = _search(front, policy, cfg_relaxed, offsets, 0.0, None, banned, stats)
         if cand is None and (
             _star_closure(front, cfg.tolerances, keys)
-            or _solve_small_loop(front, relaxed, keys, cfg.small_loop_budget)
+            or _solve_small_loop(front, relaxed, keys, cfg.small_loop_budget, stats)
         ):
             stats.closures += 1
             continue
@@ -197,7 +209,7 @@ def _step(front, policy, cfg, offsets, stats, banned) -> Candidate | None:
     for _ in range(min(cfg.vertices_per_step, len(front.loops[target]))):
         v = front.reference_vertex(exclude=tried, loop=target)
         tried.add(v)
-        cand, first = _at_vertex(front, v, policy, cfg, offsets, cfg.quality_floor, banned)
+        cand, first = _at_vertex(front, v, policy, cfg, offsets, cfg.quality_floor, banned, stats)
         if cand is not None:
             if first:
                 stats.first_choice += 1
@@ -205,10 +217,10 @@ def _step(front, policy, cfg, offsets, stats, banned) -> Candidate | None:
                 stats.fallbacks += 1
             return cand
     stats.fallbacks += 1
-    return _search(front, policy, cfg, offsets, 0.0, tried, banned)
+    return _search(front, policy, cfg, offsets, 0.0, tried, banned, stats)
 
 
-def _search(front, policy, cfg, offsets, floor, skip, banned) -> Candidate | None:
+def _search(front, policy, cfg, offsets, floor, skip, banned, stats) -> Candidate | None:
     """Every front vertex in order of angle, with the given quality floor."""
     order = []
     for k, lp in enumerate(front.loops):
@@ -218,13 +230,17 @@ def _search(front, policy, cfg, offsets, floor, skip, banned) -> Candidate | Non
     for _, k, i in order:
         if skip and (k, i) in skip:
             continue
-        cand, _ = _at_vertex(front, (k, i), policy, cfg, offsets, floor, banned)
+        if stats.checks > stats.budget:
+            return None
+        cand, _ = _at_vertex(front, (k, i), policy, cfg, offsets, floor, banned, stats)
         if cand is not None:
             return cand
     return None
 
 
-def _at_vertex(front, v, policy, cfg, offsets, floor, banned) -> tuple[Candidate | None, bool]:
+def _at_vertex(
+    front, v, policy, cfg, offsets, floor, banned, stats
+) -> tuple[Candidate | None, bool]:
     """The first acceptable candidate at ``v`` in the fixed order; and whether it was the first.
 
     After the policy's rules and points come connections to the nearest front vertices across
@@ -237,6 +253,7 @@ def _at_vertex(front, v, policy, cfg, offsets, floor, banned) -> tuple[Candidate
     first = True
     best, best_r = None, -1.0
     for cand in _candidates(front, v, ranking, point, frame, offsets, tol):
+        stats.checks += 1
         if rules.check(front, cand, tol).ok and (not banned or _key(front, cand) not in banned):
             r = _reward(front, cand)
             if cfg.choose == "first" and r >= floor:
@@ -402,7 +419,9 @@ def _star_closure(front: Front, tol: Tolerances, keys: list) -> bool:
     return False
 
 
-def _solve_small_loop(front: Front, tol: Tolerances, keys: list, budget: int) -> bool:
+def _solve_small_loop(
+    front: Front, tol: Tolerances, keys: list, budget: int, stats: MeshingStats
+) -> bool:
     """Close the smallest stuck loop (at most 10 vertices) by a bounded depth-first search.
 
     At every level the search tries, at each vertex of the loop, the closing rules, connections
@@ -436,6 +455,7 @@ def _solve_small_loop(front: Front, tol: Tolerances, keys: list, budget: int) ->
         for i in range(len(lp)):
             for cand in _loop_candidates(front, (j, i), tol):
                 spent[0] += 1
+                stats.checks += 1
                 if rules.check(front, cand, tol).ok:
                     options.append((-_reward(front, cand), len(options), cand))
         options.sort(key=lambda t: (t[0], t[1]))

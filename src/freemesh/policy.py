@@ -114,11 +114,17 @@ class MLPPolicy:
 
 
 def shipped_policy_path() -> Path:
-    return Path(str(resources.files("freemesh") / "policy" / "policy.npz"))
+    return Path(str(resources.files("freemesh") / "policy_data" / "policy.npz"))
+
+
+def shipped_policy_record() -> dict:
+    """How the shipped policy was made: config, seeds, commit, sample counts, file hash."""
+    path = shipped_policy_path().with_name("record.json")
+    return json.loads(path.read_text(encoding="utf-8"))
 
 
 def load_shipped_policy() -> MLPPolicy:
-    """The pretrained policy that ships inside the package (see ``policy/record.json``)."""
+    """The pretrained policy that ships inside the package (see ``policy_data/record.json``)."""
     return MLPPolicy.load(shipped_policy_path())
 
 

@@ -1,0 +1,116 @@
+"""Side-by-side evaluation: FreeMesh and the Gmsh baselines on the same domains.
+
+Every method meshes every domain; each row holds the seven metrics of Table 4 (plus counts,
+convexity and the worst scaled Jacobian), whether the mesh is all-quad, and the meshing speed
+in elements per second (elements / ``meta.seconds``, loading and writing excluded; the median of
+``repeats`` runs). FreeMesh takes the domain cleaned as CONTRACTS.md says (duplicates dropped,
+odd boundaries split); the baselines take it as given, as the reference figures were made —
+``gmsh_same_boundary`` adds DelQuad on FreeMesh's exact boundary too.
+"""
+
+from __future__ import annotations
+
+import statistics
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from freemesh.baselines import BaselineError, gmsh_quad_mesh, load_as_given
+from freemesh.domain import load_domain
+from freemesh.mesh import Mesh
+from freemesh.mesher import MesherConfig, MeshingError, mesh_domain
+from freemesh.metrics import QUALITY_KEYS, mesh_quality
+
+#: The seven metrics of Table 4, as the tables print them.
+SEVEN = [
+    "singularity",
+    "element_quality",
+    "min_angle_dev",
+    "max_angle_dev",
+    "scaled_jacobian",
+    "stretch",
+    "taper",
+]
+#: Whether a higher value is better, per metric (stretch as Verdict defines it).
+HIGHER_IS_BETTER = {
+    "singularity": False,
+    "element_quality": True,
+    "min_angle_dev": False,
+    "max_angle_dev": False,
+    "scaled_jacobian": True,
+    "stretch": True,
+    "taper": False,
+}
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    repeats: int = 3
+    baselines: tuple[str, ...] = ("blossom", "delquad")
+    gmsh_same_boundary: bool = True
+    mesher: MesherConfig = field(default_factory=MesherConfig)
+
+
+def evaluate_domains(
+    paths: list[Path], policy, cfg: EvalConfig | None = None, keep_meshes: bool = False
+) -> tuple[pd.DataFrame, dict[tuple[str, str], Mesh]]:
+    """One row per (domain, method); the meshes too when ``keep_meshes``."""
+    cfg = cfg or EvalConfig()
+    rows, meshes = [], {}
+    for path in paths:
+        runs = [("freemesh", lambda p=path: mesh_domain(load_domain(p), policy, cfg.mesher))]
+        for m in cfg.baselines:
+            runs.append((f"gmsh-{m}", lambda p=path, m=m: gmsh_quad_mesh(load_as_given(p), m)))
+        if cfg.gmsh_same_boundary:
+            runs.append(
+                ("gmsh-delquad-same", lambda p=path: gmsh_quad_mesh(load_domain(p), "delquad"))
+            )
+        for method, run in runs:
+            row = {"domain": Path(path).stem, "method": method}
+            try:
+                results = [run() for _ in range(max(1, cfg.repeats))]
+            except (MeshingError, BaselineError) as exc:
+                rows.append({**row, "ok": False, "error": str(exc)})
+                continue
+            mesh = results[0]
+            seconds = statistics.median(r.meta["seconds"] for r in results)
+            q = mesh_quality(mesh)
+            rows.append(
+                {
+                    **row,
+                    "ok": True,
+                    "error": "",
+                    **{k: q[k] for k in QUALITY_KEYS},
+                    "all_quad": q["triangles"] == 0,
+                    "seconds": seconds,
+                    "elements_per_second": mesh.n_elements / seconds if seconds > 0 else np.inf,
+                    "boundary_nodes_kept": _boundary_kept(mesh, path, method),
+                }
+            )
+            if keep_meshes:
+                meshes[(row["domain"], method)] = mesh
+    return pd.DataFrame(rows), meshes
+
+
+def _boundary_kept(mesh: Mesh, path, method: str) -> bool:
+    """Every boundary point the method was given is a node of the mesh, bit for bit.
+
+    FreeMesh is given the cleaned boundary (CONTRACTS.md: coincident points dropped with a
+    warning), the baselines the boundary as it stands in the file.
+    """
+    domain = load_domain(path) if method in ("freemesh", "gmsh-delquad-same") else None
+    given = (domain or load_as_given(path)).boundary_points
+    nodes = {tuple(p) for p in mesh.nodes.tolist()}
+    return all(tuple(p) in nodes for p in given.tolist())
+
+
+def averages(rows: pd.DataFrame) -> pd.DataFrame:
+    """Per method: the mean of each metric over the domains it meshed, and counts."""
+    ok = rows[rows["ok"]]
+    agg = ok.groupby("method")[[*SEVEN, "quads", "triangles", "elements_per_second"]].mean()
+    agg["domains_meshed"] = ok.groupby("method").size()
+    agg["all_quad_domains"] = ok.groupby("method")["all_quad"].sum()
+    agg["median_elements_per_second"] = ok.groupby("method")["elements_per_second"].median()
+    return agg

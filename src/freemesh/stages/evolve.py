@@ -1,0 +1,52 @@
+"""Stage ``evolve@rN``: one self-evolution round (Table 6) from the previous round's outputs.
+
+``--prev`` is the previous round's folder (``data/fnn`` for round 1, whose samples are the
+experience-extraction samples); it must hold ``policy.npz`` and, for rounds after the first,
+``samples.parquet``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import pandas as pd
+
+from freemesh.domain import load_domain
+from freemesh.evolve import EvolveConfig, evolve_round
+from freemesh.experience import ExtractionConfig
+from freemesh.fnn import FNNConfig
+from freemesh.policy import MLPPolicy
+from freemesh.stages.common import dataclass_from, load_params, write_json, write_parquet
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--round", type=int, required=True)
+    ap.add_argument("--prev", type=Path, required=True)
+    ap.add_argument("--samples", type=Path, default=Path("data/samples/samples.parquet"))
+    ap.add_argument("--out", type=Path, required=True)
+    args = ap.parse_args()
+    params = dict(load_params("evolve"))
+    domains = [load_domain(p) for p in params.pop("domains")]
+    params.pop("rounds", None)
+    extraction = dict(load_params("extraction"))
+    extraction.pop("max_episodes", None)
+    cfg = dataclass_from(
+        EvolveConfig,
+        params,
+        extraction=dataclass_from(ExtractionConfig, extraction),
+        fnn=dataclass_from(FNNConfig, load_params("fnn")),
+    )
+    prev_samples = args.prev / "samples.parquet"
+    samples = pd.read_parquet(prev_samples if prev_samples.exists() else args.samples)
+    policy = MLPPolicy.load(args.prev / "policy.npz")
+    policy, samples, record = evolve_round(policy, samples, domains, args.round, cfg)
+    args.out.mkdir(parents=True, exist_ok=True)
+    policy.save(args.out / "policy.npz")
+    write_parquet(samples, args.out / "samples.parquet")
+    write_json(record, args.out / "metrics.json")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,116 @@
+"""The mesher: complete all-quad meshes of strictly convex quads, or a clear error."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from shapes import grid_rectangle, square_with_hole
+
+from freemesh import geometry
+from freemesh.domain import load_domain, parse_domain
+from freemesh.mesher import MesherConfig, MeshingError, mesh_domain
+from freemesh.metrics import mesh_quality
+from freemesh.policy import GeometricPolicy, MLPPolicy
+from freemesh.quality import element_quality
+from freemesh.rules import Rule
+
+DOMAINS = Path(__file__).resolve().parents[1] / "domains"
+
+
+def check_mesh(mesh, domain):
+    q = mesh.quad_points()
+    assert len(mesh.triangles) == 0
+    assert (geometry.polygon_areas(q) > 0).all()
+    e = np.roll(q, -1, axis=1) - q
+    assert (geometry.cross2(np.roll(e, 1, axis=1), e) > 0).all(), "a quad is not strictly convex"
+    assert mesh.area() == pytest.approx(domain.area, rel=1e-9)
+    kept = {tuple(p) for p in mesh.nodes.tolist()}
+    assert all(tuple(p) in kept for p in domain.boundary_points.tolist())
+    # every quad edge is shared by two quads, or lies on the boundary
+    assert mesh_quality(mesh)["non_convex_quads"] == 0
+
+
+@pytest.mark.parametrize(
+    "name", ["pentagon", "bracket", "bottleneck", "wedge", "uneven", "plate_hole"]
+)
+def test_project_domains_with_the_reference_policy(name):
+    domain = load_domain(DOMAINS / f"{name}.json")
+    mesh = mesh_domain(domain, GeometricPolicy(), MesherConfig(choose="best"))
+    check_mesh(mesh, domain)
+    assert mesh.meta["method"] == "freemesh" and mesh.meta["seconds"] > 0
+
+
+def test_deterministic():
+    domain = load_domain(DOMAINS / "bracket.json")
+    a = mesh_domain(domain, GeometricPolicy())
+    b = mesh_domain(domain, GeometricPolicy())
+    np.testing.assert_array_equal(a.nodes, b.nodes)
+    np.testing.assert_array_equal(a.quads, b.quads)
+
+
+def test_a_rectangle_grid_is_meshed_by_squares():
+    domain = parse_domain(grid_rectangle(6, 4).tolist())
+    mesh = mesh_domain(domain, GeometricPolicy())
+    check_mesh(mesh, domain)
+    assert len(mesh.quads) == 24
+    np.testing.assert_allclose(element_quality(mesh.quad_points()), 1.0)
+
+
+def test_holes_are_meshed_natively():
+    outer, hole = square_with_hole(8, 0.25)
+    domain = parse_domain({"outer": outer.tolist(), "holes": [hole.tolist()]})
+    mesh = mesh_domain(domain, GeometricPolicy())
+    check_mesh(mesh, domain)
+
+
+class Nonsense:
+    """A policy whose every prediction is useless: the fallbacks must still finish."""
+
+    def rule_ranking(self, state):
+        return [Rule.CLOSE_LEFT, Rule.CLOSE_RIGHT, Rule.ADD_TWO, Rule.ADD_VERTEX], np.array(
+            [-1.0, -1.0]
+        )
+
+
+def test_fallbacks_finish_with_a_useless_policy():
+    domain = load_domain(DOMAINS / "pentagon.json")
+    mesh = mesh_domain(domain, Nonsense())
+    check_mesh(mesh, domain)
+    assert mesh.meta["first_choice"] < mesh.meta["steps"]
+
+
+def test_the_step_bound_gives_a_clear_error():
+    domain = load_domain(DOMAINS / "pentagon.json")
+    with pytest.raises(MeshingError, match="no end after"):
+        mesh_domain(domain, GeometricPolicy(), MesherConfig(steps_per_vertex=0, max_steps_extra=5))
+
+
+def test_smoothing_never_makes_a_quad_invalid_and_keeps_the_boundary():
+    domain = load_domain(DOMAINS / "wedge.json")
+    raw = mesh_domain(domain, GeometricPolicy(), MesherConfig(smoothing="none"))
+    smooth = mesh_domain(domain, GeometricPolicy(), MesherConfig(smoothing_iterations=200))
+    check_mesh(smooth, domain)
+    n = len(domain.boundary_points)
+    np.testing.assert_array_equal(raw.nodes[:n], smooth.nodes[:n])
+    assert (
+        element_quality(smooth.quad_points()).min()
+        >= element_quality(raw.quad_points()).min() - 1e-9
+    )
+
+
+def test_a_trained_policy_file_meshes(tmp_path):
+    from test_experience import grid_mesh
+
+    from freemesh.experience import ExtractionConfig, extract_samples
+    from freemesh.fnn import FNNConfig, train_fnn
+
+    nodes, quads = grid_mesh(5, 5)
+    samples = extract_samples(nodes, quads, ExtractionConfig(min_elements=5, second_ring_draws=1))
+    policy, _ = train_fnn(samples, FNNConfig(hidden=(32, 16), max_epochs=30, threads=1))
+    policy.save(tmp_path / "p.npz")
+    domain = parse_domain(json.loads((DOMAINS / "pentagon.json").read_text()))
+    mesh = mesh_domain(domain, MLPPolicy.load(tmp_path / "p.npz"))
+    check_mesh(mesh, domain)
