@@ -44,6 +44,17 @@ evolve:
     - domains/wedge.json
     - domains/uneven.json
     - domains/plate_hole.json
+    - domains/gear.json
+    - domains/triangle_sharp.json
+    - domains/two_holes.json
+    - domains/comb.json
+    - domains/blob.json
+    - domains/annulus.json
+  validation_domains:
+    - domains/val_blob.json
+    - domains/val_kite.json
+    - domains/val_lshape_fine.json
+    - domains/val_trapezoid.json
 baselines:
   seed: 0
   methods: [blossom, delquad]

@@ -82,6 +82,77 @@ DOMAINS = {
 }
 
 
+def star(n, radius, wobble, seed, step_scale=1.0):
+    """A smooth random star-shaped blob: radius modulated by a few low harmonics."""
+    import random
+
+    rnd = random.Random(seed)
+    harmonics = [(k, rnd.uniform(-wobble, wobble), rnd.uniform(0, 2 * math.pi)) for k in (2, 3, 5)]
+    pts = []
+    for i in range(n):
+        t = 2 * math.pi * i / n
+        r = radius * (1 + sum(a * math.cos(k * t + ph) for k, a, ph in harmonics))
+        pts.append([round(r * math.cos(t), 9), round(r * math.sin(t), 9)])
+    return pts
+
+
+def gear(teeth, r_in, r_out, per_side):
+    corners = []
+    for k in range(teeth):
+        a0 = 2 * math.pi * k / teeth
+        da = 2 * math.pi / teeth
+        for frac, r in ((0.0, r_in), (0.15, r_out), (0.5, r_out), (0.65, r_in)):
+            a = a0 + frac * da
+            corners.append((r * math.cos(a), r * math.sin(a)))
+    return polyline(corners, per_side)
+
+
+DOMAINS.update(
+    {
+        # Evolution domains: sharp angles, bottlenecks, uneven segments, holes.
+        "gear": {"outer": gear(8, 4.0, 5.2, 0.55)},
+        "triangle_sharp": {"outer": polyline([(0, 0), (10, 0), (2.2, 4.2)], 0.7)},
+        "two_holes": {
+            "outer": polyline([(0, 0), (12, 0), (12, 6), (0, 6)], 0.75),
+            "holes": [circle(3, 3, 1.2, 12), circle(9, 3, 1.5, 14)],
+        },
+        "comb": {
+            "outer": polyline(
+                [
+                    (0, 0),
+                    (10, 0),
+                    (10, 6),
+                    (8.5, 6),
+                    (8.5, 2.5),
+                    (7, 2.5),
+                    (7, 6),
+                    (5.5, 6),
+                    (5.5, 2.5),
+                    (4, 2.5),
+                    (4, 6),
+                    (0, 6),
+                ],
+                0.6,
+            )
+        },
+        "blob": {"outer": star(60, 5.0, 0.12, seed=1)},
+        "annulus": {
+            "outer": circle(0, 0, 5.0, 48, clockwise=False),
+            "holes": [circle(0, 0, 2.2, 22)],
+        },
+        # Validation domains (not meshed during evolution): to choose between rounds.
+        "val_blob": {"outer": star(52, 4.0, 0.15, seed=7)},
+        "val_kite": {"outer": polyline([(0, 0), (8, 1.5), (10, 5), (3, 3)], 0.65)},
+        "val_lshape_fine": {
+            "outer": polyline(
+                [(0, 0), (6, 0), (6, 2), (2, 2), (2, 6), (0, 6)], 0, counts=[12, 4, 4, 4, 2, 12]
+            )
+        },
+        "val_trapezoid": {"outer": polyline([(0, 0), (9, 0), (7, 4), (2, 4)], 0.8, uneven=True)},
+    }
+)
+
+
 def main() -> None:
     for name, spec in DOMAINS.items():
         data = {"name": name, **spec}

@@ -132,3 +132,14 @@ def test_undo_restores_the_front_exactly():
     f.undo()
     assert ([lp.ids.tolist() for lp in f.loops], f.n_nodes) == before
     assert f.elements == [] and not f.can_undo()
+
+
+def test_absorb_gives_an_element_back_to_the_region():
+    f = Front.from_rings([grid_rectangle(3, 1)])  # (0,0)..(3,0),(3,1)..(0,1): 8 vertices
+    c = rules.propose(f, (0, 0), Rule.ADD_VERTEX, np.array([1.0, 1.0]))  # snaps: a unit square
+    rules.apply(f, c)
+    assert len(f.loops[0]) == 6 and f.area() == pytest.approx(2.0)
+    assert f.absorb(0)
+    assert f.elements == [] and f.area() == pytest.approx(3.0)
+    assert sorted(f.loops[0].ids.tolist()) == list(range(8))
+    assert not f.can_undo()

@@ -34,6 +34,33 @@ class EvolveConfig:
     max_samples: int = 400_000  #: cap on the growing sample set (newest rounds kept)
 
 
+def validate(policy: MLPPolicy, domains: list[Domain], mesher: MesherConfig) -> dict:
+    """How a policy meshes held-out domains by itself (the mesher's fast ``first`` mode).
+
+    ``score`` orders policies: domains finished first, then the share of steps where the
+    policy's own first proposal was taken, then the mean element quality.
+    """
+    done, first, steps, quality = 0, 0, 0, []
+    for domain in domains:
+        try:
+            mesh = mesh_domain(domain, policy, replace(mesher, choose="first"))
+        except MeshingError:
+            continue
+        done += 1
+        first += mesh.meta["first_choice"]
+        steps += mesh.meta["steps"]
+        quality.append(float(element_quality(mesh.quad_points()).mean()))
+    rate = first / max(steps, 1)
+    mean_q = float(np.mean(quality)) if quality else 0.0
+    return {
+        "val_domains_meshed": done,
+        "val_domains": len(domains),
+        "val_first_choice_rate": rate,
+        "val_element_quality": mean_q,
+        "score": done + rate + 0.1 * mean_q,
+    }
+
+
 def evolve_round(
     policy: MLPPolicy,
     samples: pd.DataFrame,
@@ -41,8 +68,13 @@ def evolve_round(
     round_index: int,
     cfg: EvolveConfig,
     log: Callable[[dict], None] | None = None,
+    validation: list[Domain] = (),
 ) -> tuple[MLPPolicy, pd.DataFrame, dict]:
-    """One round; returns the retrained policy, the grown sample set and the round's record."""
+    """One round; returns the retrained policy, the grown sample set and the round's record.
+
+    With ``validation`` domains the record also holds :func:`validate`'s figures for the new
+    policy, by which the best round is chosen.
+    """
     mesher_cfg = replace(cfg.mesher, choose=cfg.search)
     new: list[pd.DataFrame] = []
     total = valid = failed = 0
@@ -75,6 +107,8 @@ def evolve_round(
         "val_point_rmse": new_policy.meta["val_point_rmse"],
         "epochs": len(history),
     }
+    if validation:
+        record |= validate(new_policy, list(validation), cfg.mesher)
     if log:
         log(record)
     return new_policy, grown, record

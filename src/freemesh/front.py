@@ -284,6 +284,44 @@ class Front:
         self.loops[k : k + 1] = [Loop(ids, self._nodes) for ids in new_loops]
         return len(self.elements) - 1
 
+    def absorb(self, element: int) -> bool:
+        """Give an element back to the region next to it (local remeshing); True if done.
+
+        The element's edges along one loop — one contiguous run, walked backwards there — are
+        replaced by its other edges, so the loop grows by the element. Refused (False) when the
+        element does not touch a loop by edges, touches one in several places, or its other
+        corners are on that loop already (the loop would pinch). Undo history is cleared: the
+        list of elements changes in the middle.
+        """
+        quad = self.elements[element]
+        reverse = {(quad[(j + 1) % 4], quad[j]): j for j in range(4)}
+        for k, lp in enumerate(self.loops):
+            ids = lp.ids.tolist()
+            n = len(ids)
+            hits = [i for i in range(n) if (ids[i], ids[(i + 1) % n]) in reverse]
+            if not hits:
+                continue
+            m = len(hits)
+            first = next((i for i in hits if (i - 1) % n not in hits), None)
+            if first is None or m == 4 or any((first + t) % n not in hits for t in range(m)):
+                return False
+            start, end = ids[first], ids[(first + m) % n]
+            # From ``start`` to ``end`` the other way round the element: its CCW order.
+            j = quad.index(start)
+            path = []
+            while quad[j] != end:
+                j = (j + 1) % 4
+                path.append(quad[j])
+            inner = path[:-1]
+            if any(v in ids for v in inner):
+                return False
+            rest = [ids[(first + m + t) % n] for t in range(n - m + 1)]  # end ... start
+            self.loops[k] = Loop(np.asarray(rest + inner, dtype=np.int64), self._nodes)
+            del self.elements[element]
+            self.history.clear()
+            return True
+        return False
+
     def can_undo(self) -> bool:
         return bool(self.history)
 

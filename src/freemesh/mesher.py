@@ -47,6 +47,9 @@ class MesherConfig:
     quality_floor: float = 0.5
     #: Reference points tried per step before the quality floor is lifted.
     vertices_per_step: int = 6
+    #: Take reference points from the smallest loop first (else the least angle anywhere, as
+    #: the paper does).
+    smallest_loop_first: bool = False
     #: Radii (local units) of the rings of fallback points around the predicted point.
     rings: tuple[float, ...] = (0.15, 0.35, 0.6)
     ring_points: int = 8
@@ -59,9 +62,11 @@ class MesherConfig:
     small_loop_budget: int = 20000
     #: Work bound: validity checks per boundary vertex (plus 100,000) before giving up.
     checks_per_vertex: int = 2000
-    #: Bound on the number of times the search may take cuts back.
-    max_backtracks: int = 200
-    smoothing: str = "smart"
+    #: When stuck: times the quads around the smallest loop may be given back and remeshed ...
+    max_absorbs: int = 40
+    #: ... and, after that, times the last cuts may be taken back.
+    max_backtracks: int = 40
+    smoothing: str = "laplacian"
     smoothing_iterations: int = 30
 
 
@@ -73,6 +78,7 @@ class MeshingStats:
     relaxed: int = 0
     backtracks: int = 0
     closures: int = 0
+    absorbs: int = 0
     checks: int = 0
     budget: int = 0
     rule_counts: dict[int, int] = field(default_factory=lambda: {int(r): 0 for r in Rule})
@@ -96,6 +102,7 @@ def mesh_domain(domain: Domain, policy, config: MesherConfig | None = None, seed
     stats = extract_all(front, policy, cfg)
     nodes = front.nodes.copy()
     quads = np.asarray(front.elements, dtype=np.int64).reshape(-1, 4)
+    nodes, quads = _compact(nodes, quads, front.n_boundary_nodes)
     fixed = np.zeros(len(nodes), dtype=bool)
     fixed[: front.n_boundary_nodes] = True
     nodes = smooth(nodes, quads, fixed, cfg.smoothing, cfg.smoothing_iterations)
@@ -115,9 +122,21 @@ def mesh_domain(domain: Domain, policy, config: MesherConfig | None = None, seed
             "relaxed": stats.relaxed,
             "backtracks": stats.backtracks,
             "star_closures": stats.closures,
+            "absorbs": stats.absorbs,
             "rules": {Rule(k).name: v for k, v in stats.rule_counts.items()},
         },
     )
+
+
+def _compact(nodes: np.ndarray, quads: np.ndarray, n_fixed: int):
+    """Drop nodes no quad uses (left inside a region given back by absorb), keeping order."""
+    used = np.zeros(len(nodes), dtype=bool)
+    used[:n_fixed] = True
+    used[quads.ravel()] = True
+    if used.all():
+        return nodes, quads
+    new_index = np.cumsum(used) - 1
+    return nodes[used], new_index[quads]
 
 
 def extract_all(front: Front, policy, cfg: MesherConfig) -> MeshingStats:
@@ -134,9 +153,12 @@ def extract_all(front: Front, policy, cfg: MesherConfig) -> MeshingStats:
     relaxed = replace(
         cfg.tolerances, min_gap=cfg.tolerances.min_gap / 3, min_corner_deg=0.5, min_junction_deg=5.0
     )
-    keys: list[tuple] = []  # the key of every element's candidate, for bans after undo
+    # Per element, what made it: a candidate (its key is computed only if it is banned, after
+    # undo has brought the front back to the state it was proposed in) or a tuple key.
+    keys: list = []
     bans: dict[int, set] = {}
     depth = 1
+    search_until = 0
     while not front.done:
         stats.steps += 1
         if stats.checks > stats.budget:
@@ -151,9 +173,10 @@ def extract_all(front: Front, policy, cfg: MesherConfig) -> MeshingStats:
                 f"in {len(front.loops)} loop(s), {len(front.elements)} quads made"
             )
         banned = bans.get(len(front.elements), set())
+        step_cfg = cfg if stats.steps >= search_until else replace(cfg, choose="best")
         cand = _small_loop_closure(front, cfg.tolerances, banned)
         if cand is None:
-            cand = _step(front, policy, cfg, offsets, stats, banned)
+            cand = _step(front, policy, step_cfg, offsets, stats, banned)
         if cand is None:
             stats.relaxed += 1
             cfg_relaxed = replace(cfg, tolerances=relaxed)
@@ -164,6 +187,14 @@ def extract_all(front: Front, policy, cfg: MesherConfig) -> MeshingStats:
         ):
             stats.closures += 1
             continue
+        if cand is None and stats.absorbs < cfg.max_absorbs:
+            grown = _absorb_around_smallest_loop(front, keys)
+            if grown:
+                # Remesh the grown region by search, which finds a way more often.
+                stats.absorbs += 1
+                bans.clear()
+                search_until = stats.steps + 3 * grown
+                continue
         if cand is None:
             if stats.backtracks >= cfg.max_backtracks or not front.can_undo():
                 sizes = sorted((len(lp) for lp in front.loops), reverse=True)
@@ -176,6 +207,8 @@ def extract_all(front: Front, policy, cfg: MesherConfig) -> MeshingStats:
             for _ in range(min(depth, len(front.history))):
                 front.undo()
                 last = keys.pop()
+            if isinstance(last, Candidate):
+                last = _key(front, last)
             level = len(front.elements)
             for deeper in [c for c in bans if c > level]:
                 del bans[deeper]
@@ -183,7 +216,7 @@ def extract_all(front: Front, policy, cfg: MesherConfig) -> MeshingStats:
             depth = min(2 * depth, 32)
             continue
         stats.rule_counts[int(cand.rule)] += 1
-        keys.append(_key(front, cand))
+        keys.append(cand)
         rules.apply(front, cand)
         if len(front.elements) > max(bans, default=-1):
             depth = 1
@@ -203,10 +236,12 @@ def _key(front: Front, cand: Candidate) -> tuple:
 def _step(front, policy, cfg, offsets, stats, banned) -> Candidate | None:
     """The fixed fallback order of the module docstring, with the quality floor."""
     tried: set[Vertex] = set()
-    # The smallest loop first: what a split leaves behind is finished while the cuts that made
-    # it are still within reach of undo.
-    target = min(range(len(front.loops)), key=lambda k: (len(front.loops[k]), k))
-    for _ in range(min(cfg.vertices_per_step, len(front.loops[target]))):
+    target = None
+    if cfg.smallest_loop_first:
+        # What a split leaves behind is finished while the cuts that made it are recent.
+        target = min(range(len(front.loops)), key=lambda k: (len(front.loops[k]), k))
+    reachable = front.n_front_vertices() if target is None else len(front.loops[target])
+    for _ in range(min(cfg.vertices_per_step, reachable)):
         v = front.reference_vertex(exclude=tried, loop=target)
         tried.add(v)
         cand, first = _at_vertex(front, v, policy, cfg, offsets, cfg.quality_floor, banned, stats)
@@ -226,7 +261,8 @@ def _search(front, policy, cfg, offsets, floor, skip, banned, stats) -> Candidat
     for k, lp in enumerate(front.loops):
         order.extend((float(a), k, i) for i, a in enumerate(lp.angles))
     order.sort()
-    order.sort(key=lambda t: (len(front.loops[t[1]]), t[0]))  # smallest loop first
+    if cfg.smallest_loop_first:
+        order.sort(key=lambda t: (len(front.loops[t[1]]), t[0]))
     for _, k, i in order:
         if skip and (k, i) in skip:
             continue
@@ -252,7 +288,10 @@ def _at_vertex(
     tol = cfg.tolerances
     first = True
     best, best_r = None, -1.0
-    for cand in _candidates(front, v, ranking, point, frame, offsets, tol):
+    # With a quality floor (the first pass) only the policy's own proposals and the connections
+    # are tried: the wider rings are for when nothing else will do.
+    full = floor <= 0.0 or cfg.choose == "best"
+    for cand in _candidates(front, v, ranking, point, frame, offsets, tol, full):
         stats.checks += 1
         if rules.check(front, cand, tol).ok and (not banned or _key(front, cand) not in banned):
             r = _reward(front, cand)
@@ -264,7 +303,7 @@ def _at_vertex(
     return best, False
 
 
-def _candidates(front, v, ranking, point, frame, offsets, tol):
+def _candidates(front, v, ranking, point, frame, offsets, tol, full=True):
     with_point = [r for r in ranking if r in (Rule.ADD_VERTEX, Rule.ADD_TWO)]
     for rule in ranking:
         if rule in with_point:
@@ -286,6 +325,8 @@ def _candidates(front, v, ranking, point, frame, offsets, tol):
         yield rules.propose(front, v, Rule.ADD_VERTEX, w, tol)
         yield rules.propose(front, v, Rule.ADD_TWO, w, tol, second=lp.pts[(j + 1) % n])
         yield rules.propose(front, v, Rule.ADD_TWO, lp.pts[j - 1], tol, second=w)
+    if not full:
+        return
     for rule in with_point:
         for p in frame.to_global(point + offsets[1:]):
             yield rules.propose(front, v, rule, p, tol)
@@ -303,38 +344,6 @@ def _reward(front, cand) -> float:
     """Eq. 18 for a valid candidate: the element's quality and the boundary it leaves."""
     eta_e, eta_b = rules.evaluate(front, cand)
     return math.sqrt(eta_e * eta_b)
-
-
-def _candidates(front, v, ranking, point, frame, offsets, tol):
-    with_point = [r for r in ranking if r in (Rule.ADD_VERTEX, Rule.ADD_TWO)]
-    for rule in ranking:
-        if rule in with_point:
-            yield rules.propose(front, v, rule, frame.to_global(point), tol)
-        else:
-            yield rules.propose(front, v, rule, None, tol)
-    for rule in with_point:
-        for p in frame.to_global(point + offsets[1:]):
-            yield rules.propose(front, v, rule, p, tol)
-    # Points along the bisector of the corner at P_0, at a few distances.
-    k, i = v
-    lp = front.loops[k]
-    half = 0.5 * float(lp.angles[i])
-    direction = np.array([math.cos(half), math.sin(half)])
-    for dist in (0.6, 0.9, 1.2):
-        p = frame.to_global(direction * dist)
-        yield rules.propose(front, v, Rule.ADD_VERTEX, p, tol)
-    # Connections to the nearest vertices of the same loop.
-    n = len(lp)
-    d = np.hypot(*(lp.pts - lp.pts[i]).T)
-    near = (np.arange(n) - i) % n
-    d[(near <= 2) | (near >= n - 2)] = np.inf
-    for j in np.argsort(d)[: min(4, max(n - 5, 0))]:
-        if not np.isfinite(d[j]):
-            break
-        w = lp.pts[j]
-        yield rules.propose(front, v, Rule.ADD_VERTEX, w, tol)
-        yield rules.propose(front, v, Rule.ADD_TWO, w, tol, second=lp.pts[(j + 1) % n])
-        yield rules.propose(front, v, Rule.ADD_TWO, lp.pts[j - 1], tol, second=w)
 
 
 def _quality(cand: Candidate) -> float:
@@ -362,6 +371,40 @@ def _small_loop_closure(front: Front, tol: Tolerances, banned) -> Candidate | No
             if best is not None:
                 return best
     return None
+
+
+def _absorb_around_smallest_loop(front: Front, keys: list) -> int:
+    """Give the quads along the smallest loop back to it; returns the grown loop's size (0: none).
+
+    A stuck loop is usually a left-over whose neighbours were cut without room for it; taking
+    them back makes a larger region with more ways to fill it. Only quads that share an edge
+    with the loop and can be absorbed cleanly (see :meth:`Front.absorb`) are taken.
+    """
+    k = min(range(len(front.loops)), key=lambda k: (len(front.loops[k]), k))
+    ids = front.loops[k].ids.tolist()
+    members = set(ids)
+    n = len(ids)
+    edge_owner = {}
+    for e, quad in enumerate(front.elements):
+        if members.intersection(quad):
+            for j in range(4):
+                edge_owner[(quad[j], quad[(j + 1) % 4])] = e
+    around = sorted(
+        {
+            edge_owner[(ids[(i + 1) % n], ids[i])]
+            for i in range(n)
+            if (ids[(i + 1) % n], ids[i]) in edge_owner
+        },
+        reverse=True,
+    )
+    taken = 0
+    for e in around:  # highest index first: absorbing does not move lower ones
+        if front.absorb(e):
+            del keys[e]
+            taken += 1
+    if not taken:
+        return 0
+    return max(len(lp) for lp in front.loops if members & set(lp.ids.tolist()))
 
 
 def _star_closure(front: Front, tol: Tolerances, keys: list) -> bool:
@@ -460,7 +503,7 @@ def _solve_small_loop(
                     options.append((-_reward(front, cand), len(options), cand))
         options.sort(key=lambda t: (t[0], t[1]))
         for _, _, cand in options[:6]:
-            made.append(_key(front, cand))
+            made.append(cand)
             rules.apply(front, cand)
             target_ids.update(int(x) for x in front.elements[-1])
             if dfs(depth + 1):

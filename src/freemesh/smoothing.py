@@ -1,8 +1,11 @@
 """Mesh smoothing with the boundary fixed, never making a quad invalid.
 
-``laplacian`` moves every free node to the mean of its edge neighbours (the paper's
-post-processing); ``smart`` is the same move accepted only where it does not lower the worst
-element quality around the node (a guarded "smart" Laplacian). Both are vectorised over all
+``laplacian`` moves every free node towards the mean of its edge neighbours (the paper's
+post-processing; the default); ``smart`` is the same move accepted only where it does not lower
+the worst element quality around the node (a guarded "smart" Laplacian). Measured on seven
+paper domains with a trained policy, plain Laplacian gave the better averages of all seven
+metrics (and is 3x faster); an isoparametric (parallelogram-completing) smoother lowered taper
+but spoiled the angles, and was dropped. Both are vectorised over all
 nodes and iterate a fixed number of times; after every sweep any quad that would stop being
 strictly convex has its nodes put back, so validity is kept by construction.
 

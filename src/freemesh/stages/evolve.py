@@ -29,6 +29,7 @@ def main() -> None:
     args = ap.parse_args()
     params = dict(load_params("evolve"))
     domains = [load_domain(p) for p in params.pop("domains")]
+    validation = [load_domain(p) for p in params.pop("validation_domains", [])]
     params.pop("rounds", None)
     extraction = dict(load_params("extraction"))
     extraction.pop("max_episodes", None)
@@ -41,7 +42,9 @@ def main() -> None:
     prev_samples = args.prev / "samples.parquet"
     samples = pd.read_parquet(prev_samples if prev_samples.exists() else args.samples)
     policy = MLPPolicy.load(args.prev / "policy.npz")
-    policy, samples, record = evolve_round(policy, samples, domains, args.round, cfg)
+    policy, samples, record = evolve_round(
+        policy, samples, domains, args.round, cfg, validation=validation
+    )
     args.out.mkdir(parents=True, exist_ok=True)
     policy.save(args.out / "policy.npz")
     write_parquet(samples, args.out / "samples.parquet")

@@ -2,10 +2,12 @@
 
 Not a DVC stage (the shipped file is tracked by git, not DVC): run it after ``dvc repro``,
 
-    python -m freemesh.stages.ship --from data/evolve/r3
+    python -m freemesh.stages.ship --from data/evolve
 
-and commit ``src/freemesh/policy_data/``. The record names the params, commit and file hash,
-so that a test can check the shipped policy against it.
+and commit ``src/freemesh/policy_data/``. Given the evolve folder it takes the round with the best
+validation score (held-out domains meshed, then how often the policy's own proposal was
+taken, then quality); given one round's folder, that round. The record names the params,
+commit and file hash, so that a test can check the shipped policy against it.
 """
 
 from __future__ import annotations
@@ -27,7 +29,14 @@ def main() -> None:
     ap.add_argument("--from", dest="source", type=Path, required=True)
     ap.add_argument("--params", type=Path, default=Path("params.yaml"))
     args = ap.parse_args()
-    src = args.source / "policy.npz"
+    source = args.source
+    if not (source / "policy.npz").exists():
+        rounds = sorted(source.glob("r*/metrics.json"))
+        if not rounds:
+            raise SystemExit(f"error: no policy.npz in {source} nor rounds below it")
+        best = max(rounds, key=lambda p: (yaml.safe_load(p.read_text()).get("score", 0.0), str(p)))
+        source = best.parent
+    src = source / "policy.npz"
     policy = MLPPolicy.load(src)  # refuse anything that is not a policy
     dest = shipped_policy_path()
     dest.parent.mkdir(parents=True, exist_ok=True)
@@ -36,7 +45,7 @@ def main() -> None:
     commit = subprocess.run(
         ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=False
     ).stdout.strip()
-    rounds = sorted(Path("data/evolve").glob("r*/metrics.json"))
+    rounds = sorted(src.parent.parent.glob("r*/metrics.json"))
     write_json(
         {
             "source": str(src),
