@@ -1,9 +1,6 @@
 # The FreeMesh-S pipeline: A2C sampling -> experience extraction -> FNN -> self-evolution rounds.
-vars:
-  - rounds:
-      r1: {round: 1, prev: data/fnn}
-      r2: {round: 2, prev: data/evolve/r1}
-      r3: {round: 3, prev: data/evolve/r2}
+# params.yaml (composed from conf/ by `dvc exp run`, or as committed for `dvc repro`) provides
+# evolve_rounds (round -> predecessor folder) and final_round.
 plots:
   # Fig. 25: elements per episode with eta_e above 0, 0.3, 0.5 and 0.7 during A2C training.
   - fig25_a2c_elements:
@@ -15,6 +12,8 @@ stages:
     cmd: python -m freemesh.stages.a2c_sampling --out data/a2c
     deps:
       - src/freemesh/stages/a2c_sampling.py
+      - src/freemesh/stages/common.py
+      - src/freemesh/config.py
       - src/freemesh/a2c.py
       - src/freemesh/env.py
       - src/freemesh/rules.py
@@ -61,7 +60,7 @@ stages:
       - data/fnn/metrics.json:
           cache: false
   evolve:
-    foreach: ${rounds}
+    foreach: ${evolve_rounds}
     do:
       cmd: >-
         python -m freemesh.stages.evolve --round ${item.round} --prev ${item.prev}
@@ -85,6 +84,26 @@ stages:
       metrics:
         - data/evolve/${key}/metrics.json:
             cache: false
+  evaluate:
+    cmd: python -m freemesh.stages.evaluate --evolve data/evolve --out data/eval
+    deps:
+      - src/freemesh/stages/evaluate.py
+      - src/freemesh/evaluation.py
+      - src/freemesh/report.py
+      - src/freemesh/mesher.py
+      - src/freemesh/baselines.py
+      - src/freemesh/metrics.py
+      - data/evolve/${final_round}/policy.npz
+    params:
+      - evaluate
+      - final_round
+    outs:
+      - data/eval/rows.csv
+      - data/eval/report.md:
+          cache: false
+    metrics:
+      - data/eval/metrics.json:
+          cache: false
   baselines:
     cmd: python -m freemesh.stages.baselines --out data/baselines
     deps:

@@ -1,7 +1,7 @@
-# Stage parameters (the default profile: the configuration that trains the shipped policy).
-# Each stage reads only its own section. The pipeline issue composes this file from conf/.
+# Composed from conf/ by `python -m freemesh.config` (as `dvc exp run` does).
 a2c:
-  domains: [domains/pentagon.json]
+  domains:
+  - domains/pentagon.json
   episodes: 1000
   max_steps: 200
   rule_head: true
@@ -23,7 +23,12 @@ extraction:
   fan_radius: 3.0
   seed: 0
 fnn:
-  hidden: [64, 128, 64, 32, 16]
+  hidden:
+  - 64
+  - 128
+  - 64
+  - 32
+  - 16
   loss: classify
   lr: 0.001
   batch_size: 512
@@ -38,30 +43,58 @@ evolve:
   search: best
   max_samples: 400000
   domains:
-    - domains/pentagon.json
-    - domains/bracket.json
-    - domains/bottleneck.json
-    - domains/wedge.json
-    - domains/uneven.json
-    - domains/plate_hole.json
-    - domains/gear.json
-    - domains/triangle_sharp.json
-    - domains/two_holes.json
-    - domains/comb.json
-    - domains/blob.json
-    - domains/annulus.json
+  - domains/pentagon.json
+  - domains/bracket.json
+  - domains/bottleneck.json
+  - domains/wedge.json
+  - domains/uneven.json
+  - domains/plate_hole.json
+  - domains/gear.json
+  - domains/triangle_sharp.json
+  - domains/two_holes.json
+  - domains/comb.json
+  - domains/blob.json
+  - domains/annulus.json
   validation_domains:
-    - domains/val_blob.json
-    - domains/val_kite.json
-    - domains/val_lshape_fine.json
-    - domains/val_trapezoid.json
+  - domains/val_blob.json
+  - domains/val_kite.json
+  - domains/val_lshape_fine.json
+  - domains/val_trapezoid.json
+evaluate:
+  domains:
+  - domains/val_blob.json
+  - domains/val_kite.json
+  - domains/val_lshape_fine.json
+  - domains/val_trapezoid.json
+  paper_domains: true
+  paper_subset: null
+  baselines:
+  - blossom
+  - delquad
+  repeats: 1
+  pictures: true
 baselines:
   seed: 0
-  methods: [blossom, delquad]
+  methods:
+  - blossom
+  - delquad
   domains:
-    - domains/pentagon.json
-    - domains/bracket.json
-    - domains/bottleneck.json
-    - domains/wedge.json
-    - domains/uneven.json
-    - domains/plate_hole.json
+  - domains/pentagon.json
+  - domains/bracket.json
+  - domains/bottleneck.json
+  - domains/wedge.json
+  - domains/uneven.json
+  - domains/plate_hole.json
+profile: default
+evolve_rounds:
+  r1:
+    round: 1
+    prev: data/fnn
+  r2:
+    round: 2
+    prev: data/evolve/r1
+  r3:
+    round: 3
+    prev: data/evolve/r2
+final_round: r3
+seed: 0

@@ -6,42 +6,48 @@ import argparse
 from pathlib import Path
 
 from freemesh.baselines import gmsh_quad_mesh, load_as_given
+from freemesh.config import load_params, section
 from freemesh.mesh_io import write_mesh
 from freemesh.metrics import mesh_quality
-from freemesh.stages.common import load_params, write_json
+from freemesh.stages.common import write_json
+from freemesh.tracking import StageRun
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--out", type=Path, default=Path("data/baselines"))
     args = ap.parse_args()
-    params = load_params("baselines")
-    (args.out / "meshes").mkdir(parents=True, exist_ok=True)
-    rows = []
-    for path in params["domains"]:
-        domain = load_as_given(path)
+    params = section(load_params(), "baselines")
+    with StageRun("baselines", {"baselines": params}) as run:
+        (args.out / "meshes").mkdir(parents=True, exist_ok=True)
+        rows = []
+        for path in params["domains"]:
+            domain = load_as_given(path)
+            for method in params["methods"]:
+                mesh = gmsh_quad_mesh(domain, method, seed=params["seed"])
+                write_mesh(mesh, args.out / "meshes" / f"{domain.name}_{method}.json")
+                rows.append(
+                    {
+                        "domain": domain.name,
+                        "method": method,
+                        **mesh_quality(mesh),
+                        "seconds": mesh.meta["seconds"],
+                    }
+                )
+        write_json(rows, args.out / "per_domain.json")
+        # DVC metrics want flat numbers: the mean of every metric per method.
+        summary = {}
         for method in params["methods"]:
-            mesh = gmsh_quad_mesh(domain, method, seed=params["seed"])
-            write_mesh(mesh, args.out / "meshes" / f"{domain.name}_{method}.json")
-            rows.append(
-                {
-                    "domain": domain.name,
-                    "method": method,
-                    **mesh_quality(mesh),
-                    "seconds": mesh.meta["seconds"],
-                }
+            mine = [r for r in rows if r["method"] == method]
+            summary[method] = {
+                k: sum(r[k] for r in mine) / len(mine)
+                for k, v in mine[0].items()
+                if isinstance(v, int | float) and all(r[k] is not None for r in mine)
+            }
+            run.log_metrics(
+                {f"baselines/{method}/{k}": float(v) for k, v in summary[method].items()}
             )
-    write_json(rows, args.out / "per_domain.json")
-    # DVC metrics want flat numbers: the mean of every metric per method.
-    summary = {}
-    for method in params["methods"]:
-        mine = [r for r in rows if r["method"] == method]
-        summary[method] = {
-            k: sum(r[k] for r in mine) / len(mine)
-            for k, v in mine[0].items()
-            if isinstance(v, int | float) and all(r[k] is not None for r in mine)
-        }
-    write_json(summary, args.out / "metrics.json")
+        write_json(summary, args.out / "metrics.json")
 
 
 if __name__ == "__main__":

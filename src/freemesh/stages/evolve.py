@@ -12,12 +12,14 @@ from pathlib import Path
 
 import pandas as pd
 
+from freemesh.config import load_params, section
 from freemesh.domain import load_domain
 from freemesh.evolve import EvolveConfig, evolve_round
 from freemesh.experience import ExtractionConfig
 from freemesh.fnn import FNNConfig
 from freemesh.policy import MLPPolicy
-from freemesh.stages.common import dataclass_from, load_params, write_json, write_parquet
+from freemesh.stages.common import dataclass_from, write_json, write_parquet
+from freemesh.tracking import StageRun
 
 
 def main() -> None:
@@ -27,28 +29,33 @@ def main() -> None:
     ap.add_argument("--samples", type=Path, default=Path("data/samples/samples.parquet"))
     ap.add_argument("--out", type=Path, required=True)
     args = ap.parse_args()
-    params = dict(load_params("evolve"))
-    domains = [load_domain(p) for p in params.pop("domains")]
-    validation = [load_domain(p) for p in params.pop("validation_domains", [])]
-    params.pop("rounds", None)
-    extraction = dict(load_params("extraction"))
-    extraction.pop("max_episodes", None)
-    cfg = dataclass_from(
-        EvolveConfig,
-        params,
-        extraction=dataclass_from(ExtractionConfig, extraction),
-        fnn=dataclass_from(FNNConfig, load_params("fnn")),
-    )
-    prev_samples = args.prev / "samples.parquet"
-    samples = pd.read_parquet(prev_samples if prev_samples.exists() else args.samples)
-    policy = MLPPolicy.load(args.prev / "policy.npz")
-    policy, samples, record = evolve_round(
-        policy, samples, domains, args.round, cfg, validation=validation
-    )
-    args.out.mkdir(parents=True, exist_ok=True)
-    policy.save(args.out / "policy.npz")
-    write_parquet(samples, args.out / "samples.parquet")
-    write_json(record, args.out / "metrics.json")
+    params = load_params()
+    evolve, extraction, fnn = (section(params, k) for k in ("evolve", "extraction", "fnn"))
+    with StageRun(
+        f"evolve@r{args.round}",
+        {"evolve": evolve, "extraction": extraction, "fnn": fnn, "round": args.round},
+    ) as run:
+        domains = [load_domain(p) for p in evolve.pop("domains")]
+        validation = [load_domain(p) for p in evolve.pop("validation_domains")]
+        evolve.pop("rounds")
+        extraction.pop("max_episodes")
+        cfg = dataclass_from(
+            EvolveConfig,
+            evolve,
+            extraction=dataclass_from(ExtractionConfig, extraction),
+            fnn=dataclass_from(FNNConfig, fnn),
+        )
+        prev_samples = args.prev / "samples.parquet"
+        samples = pd.read_parquet(prev_samples if prev_samples.exists() else args.samples)
+        policy = MLPPolicy.load(args.prev / "policy.npz")
+        policy, samples, record = evolve_round(
+            policy, samples, domains, args.round, cfg, validation=validation
+        )
+        args.out.mkdir(parents=True, exist_ok=True)
+        policy.save(args.out / "policy.npz")
+        write_parquet(samples, args.out / "samples.parquet")
+        write_json(record, args.out / "metrics.json")
+        run.log_metrics({f"evolve/{k}": float(v) for k, v in record.items()}, step=args.round)
 
 
 if __name__ == "__main__":

@@ -8,15 +8,16 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from freemesh.config import load_params, section
 from freemesh.experience import ExtractionConfig, samples_from_episodes
 from freemesh.stages.common import (
     dataclass_from,
-    load_params,
     read_meshes,
     write_csv,
     write_json,
     write_parquet,
 )
+from freemesh.tracking import StageRun
 
 
 def main() -> None:
@@ -24,24 +25,28 @@ def main() -> None:
     ap.add_argument("--episodes", type=Path, default=Path("data/a2c/episodes.npz"))
     ap.add_argument("--out", type=Path, default=Path("data/samples"))
     args = ap.parse_args()
-    params = dict(load_params("extraction"))
-    max_episodes = params.pop("max_episodes", None)
-    cfg = dataclass_from(ExtractionConfig, params)
-    samples, table = samples_from_episodes(read_meshes(args.episodes), cfg, max_episodes)
-    write_parquet(samples, args.out / "samples.parquet")
-    write_csv(pd.DataFrame(table), args.out / "episodes.csv")
-    valid = sum(r["valid_elements"] for r in table)
-    write_json(
-        {
+    params = section(load_params(), "extraction")
+    with StageRun("experience_extraction", {"extraction": params}) as run:
+        max_episodes = params.pop("max_episodes", None)
+        cfg = dataclass_from(ExtractionConfig, params)
+        samples, table = samples_from_episodes(read_meshes(args.episodes), cfg, max_episodes)
+        write_parquet(samples, args.out / "samples.parquet")
+        write_csv(pd.DataFrame(table), args.out / "episodes.csv")
+        valid = sum(r["valid_elements"] for r in table)
+        metrics = {
             "samples": len(samples),
             "episodes_used": len(table),
             "valid_elements": valid,
             "samples_per_element": len(samples) / max(valid, 1),
-            "type_counts": {str(k): int(v) for k, v in samples["type"].value_counts().items()},
             "mean_quality": float(np.mean(samples["quality"])) if len(samples) else 0.0,
-        },
-        args.out / "metrics.json",
-    )
+        }
+        write_json(
+            metrics
+            | {"type_counts": {str(k): int(v) for k, v in samples["type"].value_counts().items()}},
+            args.out / "metrics.json",
+        )
+        run.log_metrics({f"extraction/{k}": float(v) for k, v in metrics.items()})
+        run.log_artifact(args.out / "episodes.csv")
 
 
 if __name__ == "__main__":

@@ -7,8 +7,10 @@ from pathlib import Path
 
 import pandas as pd
 
+from freemesh.config import load_params, section
 from freemesh.fnn import FNNConfig, train_fnn
-from freemesh.stages.common import dataclass_from, load_params, write_csv, write_json
+from freemesh.stages.common import dataclass_from, write_csv, write_json
+from freemesh.tracking import StageRun
 
 
 def main() -> None:
@@ -16,12 +18,22 @@ def main() -> None:
     ap.add_argument("--samples", type=Path, default=Path("data/samples/samples.parquet"))
     ap.add_argument("--out", type=Path, default=Path("data/fnn"))
     args = ap.parse_args()
-    cfg = dataclass_from(FNNConfig, load_params("fnn"))
-    policy, history = train_fnn(pd.read_parquet(args.samples), cfg)
-    args.out.mkdir(parents=True, exist_ok=True)
-    policy.save(args.out / "policy.npz")
-    write_csv(pd.DataFrame(history), args.out / "history.csv")
-    write_json({k: v for k, v in policy.meta.items() if k != "config"}, args.out / "metrics.json")
+    params = section(load_params(), "fnn")
+    with StageRun("fnn_train", {"fnn": params}) as run:
+        cfg = dataclass_from(FNNConfig, params)
+        policy, history = train_fnn(pd.read_parquet(args.samples), cfg)
+        args.out.mkdir(parents=True, exist_ok=True)
+        policy.save(args.out / "policy.npz")
+        write_csv(pd.DataFrame(history), args.out / "history.csv")
+        final = {k: v for k, v in policy.meta.items() if k != "config"}
+        write_json(final, args.out / "metrics.json")
+        run.log_series(
+            {
+                f"fnn/{k}": [(h["epoch"], h[k]) for h in history]
+                for k in ("loss", "val_loss", "val_type_accuracy", "val_point_rmse")
+            }
+        )
+        run.log_metrics({f"fnn/final_{k}": float(v) for k, v in final.items()})
 
 
 if __name__ == "__main__":

@@ -1,0 +1,8 @@
+# @package _global_
+# The configuration that trains the shipped policy (about 20 minutes on two cores).
+profile: default
+evolve_rounds:
+  r1: {round: 1, prev: data/fnn}
+  r2: {round: 2, prev: data/evolve/r1}
+  r3: {round: 3, prev: data/evolve/r2}
+final_round: r3

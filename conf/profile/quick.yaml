@@ -1,0 +1,28 @@
+# @package _global_
+# The whole pipeline in a few minutes on two cores: for CI and first contact.
+profile: quick
+a2c:
+  episodes: 60
+  max_steps: 120
+extraction:
+  max_episodes: 3
+  min_elements: 10
+  second_ring_draws: 0
+fnn:
+  hidden: [32, 16]
+  max_epochs: 15
+  patience: 4
+evolve:
+  rounds: 1
+  domains: [domains/pentagon.json, domains/bottleneck.json]
+  validation_domains: [domains/val_kite.json]
+evaluate:
+  domains: [domains/val_kite.json]
+  paper_domains: false
+  baselines: [delquad]
+  pictures: false
+baselines:
+  domains: [domains/pentagon.json]
+evolve_rounds:
+  r1: {round: 1, prev: data/fnn}
+final_round: r1

@@ -1,0 +1,60 @@
+"""The policy that ships inside the package: present, small, recorded, and it meshes."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+from freemesh.policy import load_shipped_policy, shipped_policy_path, shipped_policy_record
+
+DOMAINS = Path(__file__).resolve().parents[1] / "domains"
+
+
+def test_shipped_policy_is_small_and_matches_its_record():
+    path = shipped_policy_path()
+    assert path.exists(), "src/freemesh/policy_data/policy.npz is missing"
+    assert path.stat().st_size < 200_000  # tens of kilobytes
+    record = shipped_policy_record()
+    assert record["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
+    assert record["params"]["fnn"]["hidden"] == list(load_shipped_policy().meta["config"]["hidden"])
+    for section in ("a2c", "extraction", "fnn", "evolve"):
+        assert "seed" in record["params"][section] or section == "evolve"
+
+
+def test_freemesh_mesh_with_the_shipped_policy(tmp_path):
+    out = tmp_path / "bracket.msh"
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "freemesh.cli",
+            "mesh",
+            str(DOMAINS / "bracket.json"),
+            "-o",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert out.exists() and "$Elements" in out.read_text()
+    js = tmp_path / "bracket.json"
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "freemesh.cli",
+            "mesh",
+            str(DOMAINS / "bracket.json"),
+            "-o",
+            str(js),
+        ],
+        check=True,
+        capture_output=True,
+    )
+    data = json.loads(js.read_text())
+    assert data["triangles"] == [] and data["meta"]["seconds"] > 0
