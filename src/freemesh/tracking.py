@@ -133,7 +133,9 @@ class StageRun:
             return
         try:
             if self.log_system:
-                self.log_metrics({f"{self.stage}/seconds": time.time() - self._t0})
+                # MLflow keys allow no "@": evolve@r1 -> evolve_r1
+                key = self.stage.replace("@", "_")
+                self.log_metrics({f"{key}/seconds": time.time() - self._t0})
             status = "FINISHED" if exc_type is None else "FAILED"
             self._client.set_terminated(self.run_id, status=status)
         except Exception as e:
