@@ -42,6 +42,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--odd-boundary", choices=["split", "error"], default="split")
     p.set_defaults(run=cmd_mesh)
 
+    p = sub.add_parser("report", help="print the sweep tables (Table 7 / 8) from MLflow")
+    p.add_argument("--sweep", choices=["threshold", "arch"], required=True)
+    p.set_defaults(run=cmd_report)
+
     p = sub.add_parser("check", help="validate a domain file and summarise it")
     p.add_argument("domain", type=Path)
     p.add_argument("--odd-boundary", choices=["split", "error"], default="split")
@@ -186,6 +190,19 @@ def cmd_quality(args: argparse.Namespace) -> int:
     for key, value in quality.items():
         shown = "-" if value is None else (f"{value:.4f}" if isinstance(value, float) else value)
         print(f"{key:<{width}}  {shown}")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from freemesh.report import sweep_table
+
+    try:
+        table = sweep_table(args.sweep)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    name = "Table 7 (extraction threshold)" if args.sweep == "threshold" else "Table 8 (FNN)"
+    print(f"{name}, averages over the evaluation domains; ours from MLflow, the paper's beside")
+    print(table.to_string(float_format=lambda v: f"{v:.3f}"))
     return 0
 
 

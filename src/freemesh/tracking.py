@@ -109,7 +109,9 @@ class StageRun:
             import mlflow
             from mlflow.tracking import MlflowClient
 
-            mlflow.set_tracking_uri(tracking_uri())
+            uri = tracking_uri()
+            _precheck(uri)
+            mlflow.set_tracking_uri(uri)
             client = MlflowClient()
             exp = client.get_experiment_by_name(EXPERIMENT)
             exp_id = exp.experiment_id if exp else client.create_experiment(EXPERIMENT)
@@ -191,6 +193,14 @@ class StageRun:
                 self._client.log_artifact(self.run_id, str(path), folder)
             except Exception as exc:
                 self._fail(exc)
+
+
+def _precheck(uri: str) -> None:
+    """Fail fast on a SQLite store that cannot work (MLflow would retry for minutes)."""
+    if uri.startswith("sqlite:///"):
+        path = Path(uri[len("sqlite:///") :])
+        if path.is_dir() or not path.parent.is_dir():
+            raise OSError(f"cannot open the MLflow database {path}")
 
 
 def pipeline_tag(params_path: str | Path = "params.yaml") -> str:

@@ -1,0 +1,111 @@
+"""Hydra multirun sweeps of the stages downstream of A2C sampling (Tables 7 and 8).
+
+    python -m freemesh.sweep -m extraction.threshold=0.5,0.7,0.8 evaluate=d1_d3
+    python -m freemesh.sweep -m \\
+        'fnn.hidden=[64,64],[256,256],[64,128,64,32,16],[32,64,128,64,32,16]' evaluate=d1_d3
+
+Each job composes ``conf/`` with its overrides (the schema validates it), writes that job's
+``params.yaml`` into its own folder under ``multirun/``, and runs ``experience_extraction``,
+``fnn_train``, the evolution rounds and ``evaluate`` there as subprocesses, reading the cached
+A2C episodes of the main pipeline (``data/a2c/episodes.npz``: run ``dvc repro a2c_sampling``
+first) — A2C is not run again. Every stage logs to the same MLflow store, tagged
+``dvc_experiment = "sweep: <overrides>"``; ``freemesh report --sweep threshold|arch`` prints
+the tables.
+
+The launcher is a config choice (``hydra/launcher``): ``joblib`` (parallel jobs on this
+machine, the default here) or, with the ``slurm`` extra installed, ``submitit_slurm``.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import hydra
+import yaml
+from omegaconf import DictConfig, OmegaConf
+
+from freemesh.config import validate
+from freemesh.tracking import ensure_store, repo_root
+
+STAGES = "freemesh.stages"
+
+
+def run_job(cfg: DictConfig, job_dir: Path, root: Path, overrides: list[str]) -> Path:
+    raw = OmegaConf.to_container(cfg, resolve=True)
+    raw.pop("hydra", None)
+    params = validate(raw)
+    job_dir.mkdir(parents=True, exist_ok=True)
+    (job_dir / "params.yaml").write_text(yaml.safe_dump(raw, sort_keys=False))
+    episodes = root / "data" / "a2c" / "episodes.npz"
+    if not episodes.exists():
+        raise SystemExit(f"error: {episodes} is missing: run `dvc repro a2c_sampling` first")
+    # The runs are tagged dvc_experiment="sweep: <overrides>" (see freemesh.tracking).
+    env = dict(
+        os.environ,
+        DVC_EXP_NAME="sweep: " + (" ".join(overrides) or "(none)"),
+        DVC_ROOT=str(root),
+        PYTHONPATH=str(root / "src"),
+    )
+    # Domain paths in params.yaml are relative to the repository root.
+    link = job_dir / "domains"
+    if not link.exists():
+        link.symlink_to(root / "domains")
+
+    def stage(module: str, *args: str) -> None:
+        subprocess.run(
+            [sys.executable, "-m", f"{STAGES}.{module}", *args], cwd=job_dir, env=env, check=True
+        )
+
+    stage("experience_extraction", "--episodes", str(episodes), "--out", "data/samples")
+    stage("fnn_train", "--samples", "data/samples/samples.parquet", "--out", "data/fnn")
+    for name, ref in params.evolve_rounds.items():
+        stage(
+            "evolve",
+            "--round",
+            str(ref.round),
+            "--prev",
+            ref.prev,
+            "--samples",
+            "data/samples/samples.parquet",
+            "--out",
+            f"data/evolve/{name}",
+        )
+    stage("evaluate", "--evolve", "data/evolve", "--out", "data/eval")
+    return job_dir / "data" / "eval" / "metrics.json"
+
+
+@hydra.main(config_path=None, config_name="config", version_base=None)
+def main(cfg: DictConfig) -> None:
+    from hydra.core.hydra_config import HydraConfig
+
+    hc = HydraConfig.get()
+    root = repo_root()
+    overrides = list(hc.overrides.task)
+    out = run_job(cfg, Path(hc.runtime.output_dir), root, overrides)
+    print(f"{' '.join(overrides)}: {out}")
+
+
+def cli() -> None:
+    root = repo_root()
+    ensure_store()  # one process creates the store before parallel jobs race to
+    conf = str(root / "conf")
+    extra = (
+        ["hydra/launcher=joblib"]
+        if "-m" in sys.argv and not any(a.startswith("hydra/launcher=") for a in sys.argv)
+        else []
+    )
+    sys.argv = [
+        sys.argv[0],
+        f"--config-dir={conf}",
+        f"hydra.sweep.dir={root / 'multirun'}",
+        *sys.argv[1:],
+        *extra,
+    ]
+    main()
+
+
+if __name__ == "__main__":
+    cli()

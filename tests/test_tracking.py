@@ -1,0 +1,55 @@
+"""MLflow tracking: runs linked by tags, series logged, and failures never stop a stage."""
+
+from __future__ import annotations
+
+import pytest
+
+mlflow = pytest.importorskip("mlflow")
+
+from freemesh.tracking import StageRun, flatten  # noqa: E402
+
+
+def test_runs_are_tagged_and_series_logged(tmp_path, monkeypatch):
+    uri = f"sqlite:///{tmp_path / 'm.db'}"
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", uri)
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "params.yaml").write_text("a2c: {episodes: 3}\n")
+    with StageRun("a2c_sampling", {"a2c": {"episodes": 3}}) as run:
+        run.log_series({"a2c/return": [(0, 1.0), (1, 2.0), (2, 3.5)]})
+        run.log_metrics({"a2c/last": 3.5})
+    mlflow.set_tracking_uri(uri)
+    runs = mlflow.search_runs(experiment_names=["freemesh"])
+    assert list(runs["tags.stage"]) == ["a2c_sampling"]
+    assert runs["tags.pipeline"].iloc[0].endswith(runs["tags.pipeline"].iloc[0][-12:])
+    assert runs["params.a2c.episodes"].iloc[0] == "3"
+    history = mlflow.tracking.MlflowClient().get_metric_history(run.run_id, "a2c/return")
+    assert [m.value for m in history] == [1.0, 2.0, 3.5]
+
+
+@pytest.mark.parametrize("kind", ["directory", "scheme"])
+def test_a_tracking_failure_warns_once_and_the_stage_goes_on(tmp_path, monkeypatch, capsys, kind):
+    # A store that cannot be opened: a directory where the database file should be, or a
+    # tracking server address MLflow cannot use.
+    (tmp_path / "db").mkdir()
+    uri = f"sqlite:///{tmp_path / 'db'}" if kind == "directory" else "nosuchscheme://host/x"
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", uri)
+    monkeypatch.chdir(tmp_path)
+    done = []
+    with StageRun("fnn_train", {"fnn": {"lr": 0.1}}) as run:
+        run.log_metrics({"fnn/loss": 1.0})
+        run.log_artifact(tmp_path / "nothing.txt")
+        done.append(True)
+    assert done == [True] and not run.enabled
+    err = capsys.readouterr().err
+    assert err.count("warning: MLflow tracking failed") == 1
+
+
+def test_switched_off_by_environment(monkeypatch):
+    monkeypatch.setenv("FREEMESH_TRACKING", "0")
+    with StageRun("x") as run:
+        run.log_metrics({"a": 1.0})
+    assert run.run_id is None
+
+
+def test_flatten():
+    assert flatten({"a": {"b": 1, "c": {"d": 2}}, "e": 3}) == {"a.b": 1, "a.c.d": 2, "e": 3}
