@@ -53,3 +53,31 @@ def test_switched_off_by_environment(monkeypatch):
 
 def test_flatten():
     assert flatten({"a": {"b": 1, "c": {"d": 2}}, "e": 3}) == {"a.b": 1, "a.c.d": 2, "e": 3}
+
+
+def test_sweep_table_reads_only_the_sweeps_jobs(tmp_path, monkeypatch):
+    from freemesh.evaluation import SEVEN
+    from freemesh.report import sweep_table
+
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{tmp_path / 'm.db'}")
+    monkeypatch.setenv("FREEMESH_SHARED", str(tmp_path / "no_shared"))
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "params.yaml").write_text("fnn: {}\n")
+    jobs = [
+        ("sweep: extraction.threshold=0.5", 0.5, 0.80),
+        ("sweep: extraction.threshold=0.8", 0.8, 0.85),
+    ]
+    # The main pipeline's evaluate run (other domains) must not enter the table.
+    jobs.append(("", 0.7, 0.99))
+    for name, threshold, eq in jobs:
+        monkeypatch.setenv("DVC_EXP_NAME", name)
+        if not name:
+            monkeypatch.delenv("DVC_EXP_NAME")
+        with StageRun("evaluate", {"extraction": {"threshold": threshold}}) as run:
+            run.log_metrics({f"eval/mean/{m}": eq for m in SEVEN})
+    table = sweep_table("threshold")
+    assert list(table.columns) == ["ours 0.5", "ours 0.8"]
+    assert table.loc["element_quality", "ours 0.5"] == pytest.approx(0.80)
+    assert table.loc["taper", "ours 0.8"] == pytest.approx(0.85)
+    with pytest.raises(ValueError, match=r"fnn\.hidden"):
+        sweep_table("arch")

@@ -134,9 +134,15 @@ def sweep_table(kind: str, experiment: str = "freemesh") -> pd.DataFrame:
     )
     if runs.empty:
         raise ValueError("no evaluate runs in MLflow: run the sweep first (see README)")
-    param = "params.extraction.threshold" if kind == "threshold" else "params.fnn.hidden"
+    key = "extraction.threshold" if kind == "threshold" else "fnn.hidden"
+    param = f"params.{key}"
     if param not in runs:
         raise ValueError(f"the evaluate runs do not record {param}")
+    # Only the sweep's own jobs: the main pipeline evaluates other domains.
+    tag = runs.get("tags.dvc_experiment", pd.Series("", index=runs.index)).fillna("")
+    runs = runs[tag.str.startswith("sweep:") & tag.str.contains(key, regex=False)]
+    if runs.empty:
+        raise ValueError(f"no sweep over {key} in MLflow: run it first (see README)")
     runs = runs.sort_values("start_time").drop_duplicates(subset=[param], keep="last")
     cols = {}
     for _, run in runs.iterrows():

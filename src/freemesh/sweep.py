@@ -97,13 +97,10 @@ def cli() -> None:
         if "-m" in sys.argv and not any(a.startswith("hydra/launcher=") for a in sys.argv)
         else []
     )
-    sys.argv = [
-        sys.argv[0],
-        f"--config-dir={conf}",
-        f"hydra.sweep.dir={root / 'multirun'}",
-        *sys.argv[1:],
-        *extra,
-    ]
+    if not any(a.startswith("hydra.sweep.dir=") for a in sys.argv):
+        # One folder per sweep, so that a second sweep never reuses the first one's jobs.
+        extra.append(f"hydra.sweep.dir={root / 'multirun'}/${{now:%Y-%m-%d_%H-%M-%S}}")
+    sys.argv = [sys.argv[0], f"--config-dir={conf}", *sys.argv[1:], *extra]
     main()
 
 
