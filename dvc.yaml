@@ -7,6 +7,11 @@ plots:
       x: episode
       y:
         data/a2c/curve.csv: [elements_q0, elements_q03, elements_q05, elements_q07]
+  # Table 6: total and valid elements meshed, and samples, per self-evolution round.
+  - table6_rounds:
+      x: round
+      y:
+        data/eval/rounds.csv: [total_elements, valid_elements, samples]
 stages:
   a2c_sampling:
     cmd: python -m freemesh.stages.a2c_sampling --out data/a2c
@@ -103,6 +108,9 @@ stages:
           cache: false
     metrics:
       - data/eval/metrics.json:
+          cache: false
+    plots:
+      - data/eval/rounds.csv:
           cache: false
   baselines:
     cmd: python -m freemesh.stages.baselines --out data/baselines

@@ -91,6 +91,8 @@ def test_every_stage_wrote_its_outputs(quick_run: Path):
     ev = json.loads((data / "eval" / "metrics.json").read_text())
     assert ev["policy_round"] == "r1"
     assert set(SEVEN) <= set(ev["freemesh"]) and set(SEVEN) <= set(ev["gmsh-delquad"])
+    rounds = pd.read_csv(data / "eval" / "rounds.csv")  # Table 6
+    assert list(rounds["round"]) == [1] and rounds.loc[0, "samples"] == r1["samples"]
     report = (data / "eval" / "report.md").read_text()
     for table in ("Table 10", "Table 12", "Table 9"):
         assert f"## {table} analogue" in report

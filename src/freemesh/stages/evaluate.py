@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+import pandas as pd
 import yaml
 
 from freemesh.config import load_params, section
@@ -27,6 +28,12 @@ def best_round(evolve_dir: Path) -> Path:
     return max(
         rounds, key=lambda p: (yaml.safe_load(p.read_text()).get("score", 0.0), str(p))
     ).parent
+
+
+def rounds_table(evolve_dir: Path) -> pd.DataFrame:
+    """Table 6: one row per evolution round (elements, valid elements, samples, validation)."""
+    rows = [yaml.safe_load(p.read_text()) for p in sorted(evolve_dir.glob("r*/metrics.json"))]
+    return pd.DataFrame(rows).sort_values("round").reset_index(drop=True)
 
 
 def main() -> None:
@@ -52,6 +59,7 @@ def main() -> None:
         )
         args.out.mkdir(parents=True, exist_ok=True)
         write_csv(rows, args.out / "rows.csv")
+        write_csv(rounds_table(args.evolve), args.out / "rounds.csv")
         pictures = {}
         if cfg["pictures"]:
             from freemesh.plot import plot_mesh
