@@ -12,13 +12,18 @@ first) — A2C is not run again. Every stage logs to the same MLflow store, tagg
 ``dvc_experiment = "sweep: <overrides>"``; ``freemesh report --sweep threshold|arch`` prints
 the tables.
 
+``~evolve_rounds evolve.rounds=0`` leaves the evolution rounds out: the FNN trained on the A2C
+samples alone is evaluated (as round ``r0``), at a tenth of a full job's cost.
+
 The launcher is a config choice (``hydra/launcher``): ``joblib`` (parallel jobs on this
 machine, the default here) or, with the ``slurm`` extra installed, ``submitit_slurm``.
 """
 
 from __future__ import annotations
 
+import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -73,6 +78,14 @@ def run_job(cfg: DictConfig, job_dir: Path, root: Path, overrides: list[str]) ->
             "--out",
             f"data/evolve/{name}",
         )
+    if not params.evolve_rounds:
+        # No evolution (`~evolve_rounds evolve.rounds=0`): the FNN trained on the A2C samples
+        # alone is evaluated, as round 0.
+        r0 = job_dir / "data" / "evolve" / "r0"
+        r0.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(job_dir / "data" / "fnn" / "policy.npz", r0 / "policy.npz")
+        fnn = json.loads((job_dir / "data" / "fnn" / "metrics.json").read_text())
+        (r0 / "metrics.json").write_text(json.dumps({"round": 0, **fnn}, indent=2))
     stage("evaluate", "--evolve", "data/evolve", "--out", "data/eval")
     return job_dir / "data" / "eval" / "metrics.json"
 
