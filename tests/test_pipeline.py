@@ -72,6 +72,16 @@ def quick_run(tmp_path_factory) -> Path:
     status = _run([sys.executable, "-m", "dvc", "status"], repo, env)
     assert status.returncode == 0, status.stderr
     (repo / "dvc_status.txt").write_text(status.stdout)
+    # What a change of fnn.hidden would re-run (params.yaml restored afterwards).
+    params_file = repo / "params.yaml"
+    original = params_file.read_text()
+    params = yaml.safe_load(original)
+    params["fnn"]["hidden"] = [8, 8]
+    params_file.write_text(yaml.safe_dump(params, sort_keys=False))
+    stale = _run([sys.executable, "-m", "dvc", "status", "--json"], repo, env)
+    params_file.write_text(original)
+    assert stale.returncode == 0, stale.stderr
+    (repo / "dvc_stale.json").write_text(stale.stdout)
     return repo
 
 
@@ -102,6 +112,12 @@ def test_every_stage_wrote_its_outputs(quick_run: Path):
 def test_nothing_is_stale_afterwards(quick_run: Path):
     text = (quick_run / "dvc_status.txt").read_text()
     assert "up to date" in text, text
+
+
+def test_a_change_of_fnn_hidden_leaves_a2c_cached(quick_run: Path):
+    stale = set(json.loads((quick_run / "dvc_stale.json").read_text()))
+    assert "fnn_train" in stale and "a2c_sampling" not in stale
+    assert "experience_extraction" not in stale
 
 
 def test_mlflow_holds_the_runs_and_series(quick_run: Path):

@@ -77,6 +77,7 @@ def test_sweep_table_reads_only_the_sweeps_jobs(tmp_path, monkeypatch):
             run.log_metrics({f"eval/mean/{m}": eq for m in SEVEN})
     table = sweep_table("threshold")
     assert list(table.columns) == ["ours 0.5", "ours 0.8"]
+    assert "domains_meshed" in table.index
     assert table.loc["element_quality", "ours 0.5"] == pytest.approx(0.80)
     assert table.loc["taper", "ours 0.8"] == pytest.approx(0.85)
     with pytest.raises(ValueError, match=r"fnn\.hidden"):

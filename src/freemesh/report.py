@@ -148,6 +148,8 @@ def sweep_table(kind: str, experiment: str = "freemesh") -> pd.DataFrame:
     for _, run in runs.iterrows():
         label = str(run[param])
         cols[label] = {m: run.get(f"metrics.eval/mean/{m}") for m in SEVEN}
+        # The averages are over the domains meshed: say how many that was.
+        cols[label]["domains_meshed"] = run.get("metrics.eval/domains_meshed")
         cols[label]["run_id"] = run["run_id"]
     ours = pd.DataFrame(cols)
     ours.columns = [f"ours {c}" for c in ours.columns]
