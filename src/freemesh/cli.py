@@ -152,16 +152,16 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_mesh(args: argparse.Namespace) -> int:
+    from freemesh.attempts import mesh_until_done
     from freemesh.domain import load_domain
     from freemesh.mesh_io import SUPPORTED_EXTENSIONS, write_mesh
-    from freemesh.mesher import mesh_domain
     from freemesh.policy import MLPPolicy, load_shipped_policy
 
     check_output_path(args.output, SUPPORTED_EXTENSIONS)
     policy = MLPPolicy.load(args.model) if args.model else load_shipped_policy()
     domain = load_domain(args.domain, odd_boundary=args.odd_boundary)
     _warn(domain.warnings)
-    mesh = mesh_domain(domain, policy, seed=args.seed)
+    mesh = mesh_until_done(domain, policy, seed=args.seed)
     write_mesh(mesh, args.output)
     return 0
 

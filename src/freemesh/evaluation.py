@@ -17,10 +17,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from freemesh.attempts import mesh_until_done
 from freemesh.baselines import BaselineError, gmsh_quad_mesh, load_as_given
 from freemesh.domain import load_domain
 from freemesh.mesh import Mesh
-from freemesh.mesher import MesherConfig, MeshingError, mesh_domain
+from freemesh.mesher import MesherConfig, MeshingError
 from freemesh.metrics import QUALITY_KEYS, mesh_quality
 
 #: The seven metrics of Table 4, as the tables print them.
@@ -60,7 +61,7 @@ def evaluate_domains(
     cfg = cfg or EvalConfig()
     rows, meshes = [], {}
     for path in paths:
-        runs = [("freemesh", lambda p=path: mesh_domain(load_domain(p), policy, cfg.mesher))]
+        runs = [("freemesh", lambda p=path: mesh_until_done(load_domain(p), policy, cfg.mesher))]
         for m in cfg.baselines:
             runs.append((f"gmsh-{m}", lambda p=path, m=m: gmsh_quad_mesh(load_as_given(p), m)))
         if cfg.gmsh_same_boundary:

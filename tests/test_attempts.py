@@ -1,0 +1,42 @@
+"""The ladder of mesher settings: the first rung that finishes wins; all failing is one error."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from shapes import grid_rectangle
+
+from freemesh.attempts import LADDER, Rung, mesh_until_done, rung_config
+from freemesh.domain import load_domain, parse_domain
+from freemesh.mesher import MesherConfig, MeshingError, mesh_domain
+from freemesh.policy import GeometricPolicy
+
+DOMAINS = Path(__file__).resolve().parents[1] / "domains"
+# No quad can be as large as a thousand shortest segments squared: this rung always fails.
+IMPOSSIBLE = Rung(1000.0)
+
+
+def test_rung_config_sets_the_area_floor():
+    domain = parse_domain(grid_rectangle(4, 2).tolist())  # unit segments
+    cfg = rung_config(domain, Rung(0.3, smallest_loop_first=True), MesherConfig())
+    assert cfg.tolerances.min_area == pytest.approx(0.09)
+    assert cfg.smallest_loop_first
+
+
+def test_the_first_rung_that_finishes_gives_the_mesh():
+    domain = load_domain(DOMAINS / "bracket.json")
+    policy = GeometricPolicy()
+    mesh = mesh_until_done(domain, policy, ladder=(IMPOSSIBLE, LADDER[0]))
+    assert mesh.meta["attempt"] == 2 and mesh.meta["attempts"] == 2
+    assert mesh.meta["seconds"] >= mesh.meta["seconds_last_attempt"]
+    alone = mesh_domain(domain, policy, rung_config(domain, LADDER[0], MesherConfig()))
+    assert (mesh.nodes == alone.nodes).all() and (mesh.quads == alone.quads).all()
+
+
+def test_no_rung_finishes_is_one_error_naming_each_attempt():
+    domain = parse_domain(grid_rectangle(4, 2).tolist())
+    with pytest.raises(MeshingError, match="no attempt of 2 finished") as info:
+        mesh_until_done(domain, GeometricPolicy(), ladder=(IMPOSSIBLE, IMPOSSIBLE))
+    text = str(info.value)
+    assert "attempt 1:" in text and "attempt 2:" in text and "\n" not in text
