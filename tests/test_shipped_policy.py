@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from freemesh.policy import load_shipped_policy, shipped_policy_path, shipped_policy_record
 
 DOMAINS = Path(__file__).resolve().parents[1] / "domains"
@@ -58,3 +60,17 @@ def test_freemesh_mesh_with_the_shipped_policy(tmp_path):
     )
     data = json.loads(js.read_text())
     assert data["triangles"] == [] and data["meta"]["seconds"] > 0
+
+
+@pytest.mark.parametrize("name", [f"D{i}" for i in range(1, 11)])
+def test_the_shipped_policy_finishes_every_paper_domain(paper_domains, name):
+    # All-quad, strictly convex, exact area, every given boundary point kept (as the mesher's
+    # own tests check); through the ladder that `freemesh mesh` uses.
+    from test_mesher import check_mesh
+
+    from freemesh.attempts import mesh_until_done
+    from freemesh.domain import load_domain
+
+    domain = load_domain(paper_domains / f"{name}.json")
+    mesh = mesh_until_done(domain, load_shipped_policy())
+    check_mesh(mesh, domain)
