@@ -59,3 +59,11 @@ def test_sweep_overrides_compose():
 def test_bad_values_are_rejected_with_the_key(override, match):
     with pytest.raises(ConfigError, match=match):
         validate(override)
+
+
+def test_reevaluate_needs_finished_jobs(tmp_path):
+    from freemesh.sweep import reevaluate
+
+    (tmp_path / "0" / "data").mkdir(parents=True)  # a job that never got to a policy
+    with pytest.raises(SystemExit, match="no finished jobs"):
+        reevaluate(tmp_path)

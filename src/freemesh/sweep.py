@@ -15,6 +15,9 @@ the tables.
 ``~evolve_rounds evolve.rounds=0`` leaves the evolution rounds out: the FNN trained on the A2C
 samples alone is evaluated (as round ``r0``), at a tenth of a full job's cost.
 
+``python -m freemesh.sweep --reevaluate multirun/<time>`` runs only ``evaluate`` again in each
+finished job of a sweep (after a change to the evaluation or the mesher).
+
 The launcher is a config choice (``hydra/launcher``): ``joblib`` (parallel jobs on this
 machine, the default here) or, with the ``slurm`` extra installed, ``submitit_slurm``.
 """
@@ -38,6 +41,42 @@ from freemesh.tracking import ensure_store, repo_root
 STAGES = "freemesh.stages"
 
 
+def run_stage(job_dir: Path, root: Path, overrides: list[str], module: str, *args: str) -> None:
+    """One stage in a job's folder; its MLflow runs are tagged ``sweep: <overrides>``."""
+    env = dict(
+        os.environ,
+        DVC_EXP_NAME="sweep: " + (" ".join(overrides) or "(none)"),
+        DVC_ROOT=str(root),
+        PYTHONPATH=str(root / "src"),
+    )
+    subprocess.run(
+        [sys.executable, "-m", f"{STAGES}.{module}", *args], cwd=job_dir, env=env, check=True
+    )
+
+
+def reevaluate(sweep_dir: Path) -> None:
+    """Run only ``evaluate`` again in every finished job of a sweep (after the evaluation or
+    the mesher changed); the new runs supersede the old ones in ``freemesh report``."""
+    root = repo_root()
+    # A job folder is <sweep>/<n>/ with data/evolve/r*/policy.npz below it.
+    jobs = sorted({p.parents[3] for p in sweep_dir.glob("*/data/evolve/r*/policy.npz")})
+    if not jobs:
+        raise SystemExit(f"error: no finished jobs under {sweep_dir}")
+    for job in jobs:
+        overrides = yaml.safe_load((job / ".hydra" / "overrides.yaml").read_text())
+        run_stage(
+            job,
+            root,
+            overrides,
+            "evaluate",
+            "--evolve",
+            "data/evolve",
+            "--out",
+            "data/eval",
+        )
+        print(f"{' '.join(overrides)}: re-evaluated")
+
+
 def run_job(cfg: DictConfig, job_dir: Path, root: Path, overrides: list[str]) -> Path:
     raw = OmegaConf.to_container(cfg, resolve=True)
     raw.pop("hydra", None)
@@ -47,22 +86,13 @@ def run_job(cfg: DictConfig, job_dir: Path, root: Path, overrides: list[str]) ->
     episodes = root / "data" / "a2c" / "episodes.npz"
     if not episodes.exists():
         raise SystemExit(f"error: {episodes} is missing: run `dvc repro a2c_sampling` first")
-    # The runs are tagged dvc_experiment="sweep: <overrides>" (see freemesh.tracking).
-    env = dict(
-        os.environ,
-        DVC_EXP_NAME="sweep: " + (" ".join(overrides) or "(none)"),
-        DVC_ROOT=str(root),
-        PYTHONPATH=str(root / "src"),
-    )
     # Domain paths in params.yaml are relative to the repository root.
     link = job_dir / "domains"
     if not link.exists():
         link.symlink_to(root / "domains")
 
     def stage(module: str, *args: str) -> None:
-        subprocess.run(
-            [sys.executable, "-m", f"{STAGES}.{module}", *args], cwd=job_dir, env=env, check=True
-        )
+        run_stage(job_dir, root, overrides, module, *args)
 
     stage("experience_extraction", "--episodes", str(episodes), "--out", "data/samples")
     stage("fnn_train", "--samples", "data/samples/samples.parquet", "--out", "data/fnn")
@@ -102,6 +132,9 @@ def main(cfg: DictConfig) -> None:
 
 
 def cli() -> None:
+    if len(sys.argv) == 3 and sys.argv[1] == "--reevaluate":
+        reevaluate(Path(sys.argv[2]))
+        return
     root = repo_root()
     ensure_store()  # one process creates the store before parallel jobs race to
     conf = str(root / "conf")
