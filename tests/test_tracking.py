@@ -2,6 +2,13 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
 import pytest
 
 mlflow = pytest.importorskip("mlflow")
@@ -82,3 +89,28 @@ def test_sweep_table_reads_only_the_sweeps_jobs(tmp_path, monkeypatch):
     assert table.loc["taper", "ours 0.8"] == pytest.approx(0.85)
     with pytest.raises(ValueError, match=r"fnn\.hidden"):
         sweep_table("arch")
+
+
+def test_a_stage_stopped_by_sigterm_ends_its_run_as_killed(tmp_path):
+    uri = f"sqlite:///{tmp_path / 'm.db'}"
+    (tmp_path / "params.yaml").write_text("a2c: {}\n")
+    script = textwrap.dedent(
+        """
+        import time
+        from freemesh.tracking import StageRun
+        with StageRun("a2c_sampling") as run:
+            print("started", flush=True)
+            time.sleep(60)
+        """
+    )
+    env = dict(os.environ, MLFLOW_TRACKING_URI=uri)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", script], cwd=tmp_path, env=env, stdout=subprocess.PIPE, text=True
+    )
+    assert proc.stdout.readline().strip() == "started"
+    time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=60) == 128 + signal.SIGTERM
+    mlflow.set_tracking_uri(uri)
+    runs = mlflow.search_runs(experiment_names=["freemesh"])
+    assert list(runs["status"]) == ["KILLED"]

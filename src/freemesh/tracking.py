@@ -10,14 +10,17 @@ run in the experiment ``freemesh`` with tags ``stage`` and ``pipeline`` (commit 
 
 Tracking never costs a stage its outputs: any tracking failure (a locked database, a server
 down) is reported once on standard error as a warning and tracking is switched off for the
-rest of the stage.
+rest of the stage. A stage stopped by SIGTERM (``kill``, ``dvc queue kill``, a scheduler) ends its
+run as KILLED instead of leaving it RUNNING.
 """
 
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -86,6 +89,7 @@ class StageRun:
         self._client = None
         self._t0 = time.time()
         self.log_system = log_system
+        self._old_sigterm = None
 
     # -- plumbing
 
@@ -125,12 +129,17 @@ class StageRun:
                 tags["dvc_experiment"] = os.environ["DVC_EXP_NAME"]
             run = client.create_run(exp_id, tags=tags)
             self._client, self.run_id = client, run.info.run_id
+            if threading.current_thread() is threading.main_thread():
+                self._old_sigterm = signal.signal(signal.SIGTERM, _exit_on_sigterm)
             self.log_params(self.params)
         except Exception as exc:  # tracking must never stop a stage
             self._fail(exc)
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
+        if self._old_sigterm is not None:
+            signal.signal(signal.SIGTERM, self._old_sigterm)
+            self._old_sigterm = None
         if not self.enabled or self._client is None:
             return
         try:
@@ -138,7 +147,10 @@ class StageRun:
                 # MLflow keys allow no "@": evolve@r1 -> evolve_r1
                 key = self.stage.replace("@", "_")
                 self.log_metrics({f"{key}/seconds": time.time() - self._t0})
-            status = "FINISHED" if exc_type is None else "FAILED"
+            killed = isinstance(exc, KeyboardInterrupt) or (
+                isinstance(exc, SystemExit) and exc.code == 128 + signal.SIGTERM
+            )
+            status = "FINISHED" if exc_type is None else "KILLED" if killed else "FAILED"
             self._client.set_terminated(self.run_id, status=status)
         except Exception as e:
             self._fail(e)
@@ -193,6 +205,11 @@ class StageRun:
                 self._client.log_artifact(self.run_id, str(path), folder)
             except Exception as exc:
                 self._fail(exc)
+
+
+def _exit_on_sigterm(signum, frame) -> None:
+    # Unwinds the stage like Ctrl-C would, so that __exit__ can close the run.
+    raise SystemExit(128 + signum)
 
 
 def _precheck(uri: str) -> None:
