@@ -13,7 +13,7 @@ first) — A2C is not run again. Every stage logs to the same MLflow store, tagg
 the tables.
 
 ``~evolve_rounds evolve.rounds=0`` leaves the evolution rounds out: the FNN trained on the A2C
-samples alone is evaluated (as round ``r0``), at a tenth of a full job's cost.
+samples alone is evaluated (as round ``r0``), at a fraction of a full job's cost.
 
 ``python -m freemesh.sweep --reevaluate multirun/<time>`` runs only ``evaluate`` again in each
 finished job of a sweep (after a change to the evaluation or the mesher).
