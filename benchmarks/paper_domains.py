@@ -18,17 +18,10 @@ import pandas as pd
 
 from freemesh.evaluation import HIGHER_IS_BETTER, SEVEN, EvalConfig, averages, evaluate_domains
 from freemesh.policy import MLPPolicy, load_shipped_policy
+from freemesh.report import PAPER_TABLE12
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "benchmarks"
-PAPER_SS = {  # Table 12, FreeMesh-S
-    "singularity": 62.8,
-    "element_quality": 0.84,
-    "min_angle_dev": 11.4,
-    "max_angle_dev": 12.2,
-    "scaled_jacobian": 0.96,
-    "stretch": 0.86,
-    "taper": 0.07,
-}
+PAPER_SS = PAPER_TABLE12["freemesh"]  # Table 12, FreeMesh-S
 
 
 def main() -> None:

@@ -26,38 +26,18 @@ def test_shipped_policy_is_small_and_matches_its_record():
         assert "seed" in record["params"][section] or section == "evolve"
 
 
+def _mesh(out: Path) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "freemesh.cli", "mesh", str(DOMAINS / "bracket.json"), "-o"]
+    return subprocess.run([*cmd, str(out)], capture_output=True, text=True, check=False)
+
+
 def test_freemesh_mesh_with_the_shipped_policy(tmp_path):
     out = tmp_path / "bracket.msh"
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "freemesh.cli",
-            "mesh",
-            str(DOMAINS / "bracket.json"),
-            "-o",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    proc = _mesh(out)
     assert proc.returncode == 0, proc.stderr
     assert out.exists() and "$Elements" in out.read_text()
     js = tmp_path / "bracket.json"
-    subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "freemesh.cli",
-            "mesh",
-            str(DOMAINS / "bracket.json"),
-            "-o",
-            str(js),
-        ],
-        check=True,
-        capture_output=True,
-    )
+    assert _mesh(js).returncode == 0
     data = json.loads(js.read_text())
     assert data["triangles"] == [] and data["meta"]["seconds"] > 0
 

@@ -24,16 +24,6 @@ from freemesh.mesh import Mesh
 from freemesh.mesher import MesherConfig, MeshingError
 from freemesh.metrics import QUALITY_KEYS, mesh_quality
 
-#: The seven metrics of Table 4, as the tables print them.
-SEVEN = [
-    "singularity",
-    "element_quality",
-    "min_angle_dev",
-    "max_angle_dev",
-    "scaled_jacobian",
-    "stretch",
-    "taper",
-]
 #: Whether a higher value is better, per metric (stretch as Verdict defines it).
 HIGHER_IS_BETTER = {
     "singularity": False,
@@ -44,6 +34,8 @@ HIGHER_IS_BETTER = {
     "stretch": True,
     "taper": False,
 }
+#: The seven metrics of Table 4, in the order the tables print them.
+SEVEN = list(HIGHER_IS_BETTER)
 
 
 @dataclass(frozen=True)
