@@ -96,6 +96,9 @@ stages:
       - src/freemesh/evaluation.py
       - src/freemesh/report.py
       - src/freemesh/mesher.py
+      - src/freemesh/attempts.py
+      - src/freemesh/cleanup.py
+      - src/freemesh/smoothing.py
       - src/freemesh/baselines.py
       - src/freemesh/metrics.py
       - data/evolve/${final_round}/policy.npz

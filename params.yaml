@@ -72,6 +72,7 @@ evaluate:
   - blossom
   - delquad
   repeats: 1
+  cleanup: true
   pictures: true
 baselines:
   seed: 0

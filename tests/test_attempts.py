@@ -8,6 +8,7 @@ import pytest
 from shapes import grid_rectangle
 
 from freemesh.attempts import LADDER, Rung, mesh_until_done, rung_config
+from freemesh.cleanup import clean_up
 from freemesh.domain import load_domain, parse_domain
 from freemesh.mesher import MesherConfig, MeshingError, mesh_domain
 from freemesh.policy import GeometricPolicy
@@ -27,11 +28,22 @@ def test_rung_config_sets_the_area_floor():
 def test_the_first_rung_that_finishes_gives_the_mesh():
     domain = load_domain(DOMAINS / "bracket.json")
     policy = GeometricPolicy()
-    mesh = mesh_until_done(domain, policy, ladder=(IMPOSSIBLE, LADDER[0]))
+    mesh = mesh_until_done(domain, policy, ladder=(IMPOSSIBLE, LADDER[0]), cleanup=False)
     assert mesh.meta["attempt"] == 2 and mesh.meta["attempts"] == 2
     assert mesh.meta["seconds"] >= mesh.meta["seconds_last_attempt"]
+    assert "cleanup" not in mesh.meta
     alone = mesh_domain(domain, policy, rung_config(domain, LADDER[0], MesherConfig()))
     assert (mesh.nodes == alone.nodes).all() and (mesh.quads == alone.quads).all()
+
+
+def test_the_mesh_that_finishes_is_cleaned_up_and_its_time_counted():
+    domain = load_domain(DOMAINS / "bracket.json")
+    raw = mesh_until_done(domain, GeometricPolicy(), cleanup=False)
+    mesh = mesh_until_done(domain, GeometricPolicy())
+    expected = clean_up(raw)
+    assert (mesh.quads == expected.quads).all() and (mesh.nodes == expected.nodes).all()
+    assert mesh.meta["cleanup"]["cost_after"] <= mesh.meta["cleanup"]["cost_before"]
+    assert mesh.meta["seconds"] > mesh.meta["cleanup"]["seconds"] > 0
 
 
 def test_no_rung_finishes_is_one_error_naming_each_attempt():

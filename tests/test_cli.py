@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from shapes import grid_rectangle
@@ -194,6 +195,20 @@ def test_mesh_writes_an_all_quad_mesh_with_timing(tmp_path, capsys, small_policy
         assert (
             run(["mesh", dom, "-o", tmp_path / f"m{ext}", "--model", small_policy], capsys)[0] == 0
         )
+
+
+def test_mesh_cleans_up_unless_told_not_to(tmp_path, capsys):
+    dom = tmp_path / "bracket.json"
+    dom.write_text((Path(__file__).resolve().parents[1] / "domains" / "bracket.json").read_text())
+    meta = {}
+    for flag in ([], ["--no-cleanup"]):
+        out = tmp_path / f"m{len(flag)}.json"
+        code, _, err = run(["mesh", dom, "-o", out, *flag], capsys)  # the shipped policy
+        assert code == 0, err
+        meta[bool(flag)] = json.loads(out.read_text())["meta"]
+    assert "cleanup" not in meta[True]
+    c = meta[False]["cleanup"]
+    assert c["cost_after"] < c["cost_before"] and c["collapses"] + c["rotations"] > 0
 
 
 def test_mesh_refuses_odd_boundary_on_request_and_a_bad_model(tmp_path, capsys, small_policy):

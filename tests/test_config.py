@@ -67,3 +67,31 @@ def test_reevaluate_needs_finished_jobs(tmp_path):
     (tmp_path / "0" / "data").mkdir(parents=True)  # a job that never got to a policy
     with pytest.raises(SystemExit, match="no finished jobs"):
         reevaluate(tmp_path)
+
+
+def test_fnn_train_with_no_samples_says_what_to_change(tmp_path):
+    import os
+    import shutil
+    import subprocess
+    import sys
+
+    import pandas as pd
+
+    from freemesh.experience import COLUMNS
+
+    shutil.copy(ROOT / "params.yaml", tmp_path / "params.yaml")
+    pd.DataFrame(columns=COLUMNS).to_parquet(tmp_path / "empty.parquet")
+    proc = subprocess.run(
+        [sys.executable, "-m", "freemesh.stages.fnn_train", "--samples", "empty.parquet"],
+        cwd=tmp_path,
+        env={**os.environ, "FREEMESH_TRACKING": "0", "PYTHONPATH": str(ROOT / "src")},
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode != 0
+    assert proc.stderr.strip().splitlines() == [
+        "error: 0 training sample(s) in empty.parquet: no A2C episode qualified; "
+        "lower extraction.threshold or extraction.min_elements"
+    ]
+    assert not (tmp_path / "data").exists()

@@ -4,4 +4,5 @@ paper_domains: true
 paper_subset: [D1, D2, D3]
 baselines: [delquad]
 repeats: 1
+cleanup: true
 pictures: false

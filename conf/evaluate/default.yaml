@@ -8,4 +8,5 @@ paper_domains: true
 paper_subset: null
 baselines: [blossom, delquad]
 repeats: 1
+cleanup: true
 pictures: true

@@ -9,7 +9,9 @@ policy: no single rung meshes all of them, the ladder does. It is deterministic:
 domain, policy and base settings give the same rung and the same mesh.
 
 ``freemesh mesh``, the evaluation and the benchmarks use this; self-evolution meshes with one
-pass (a domain it cannot finish is only a domain with fewer samples).
+pass (a domain it cannot finish is only a domain with fewer samples). The mesh that finishes is
+then cleaned up (:mod:`freemesh.cleanup`: fewer irregular nodes, better shapes) unless
+``cleanup=False``; self-evolution learns from the policy's own elements, before any clean-up.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, replace
 
+from freemesh.cleanup import clean_up
 from freemesh.domain import Domain
 from freemesh.mesh import Mesh
 from freemesh.mesher import MesherConfig, MeshingError, mesh_domain
@@ -54,8 +57,10 @@ def mesh_until_done(
     base: MesherConfig | None = None,
     seed: int = 0,
     ladder: tuple[Rung, ...] = LADDER,
+    cleanup: bool = True,
 ) -> Mesh:
-    """The first rung's mesh that finishes; ``meta`` says which rung and the total seconds.
+    """The first rung's mesh that finishes, cleaned up unless ``cleanup=False``; ``meta`` says
+    which rung, and ``seconds`` counts every rung tried and the clean-up.
 
     Raises :class:`MeshingError` naming every rung's reason when none finishes.
     """
@@ -75,5 +80,14 @@ def mesh_until_done(
             "seconds": time.perf_counter() - t0,
             "seconds_last_attempt": mesh.meta["seconds"],
         }
-        return replace(mesh, meta=meta)
+        mesh = replace(mesh, meta=meta)
+        return cleaned(mesh) if cleanup else mesh
     raise MeshingError(f"no attempt of {len(ladder)} finished; " + "; ".join(reasons))
+
+
+def cleaned(mesh: Mesh) -> Mesh:
+    """:func:`freemesh.cleanup.clean_up`, its time added to ``meta["seconds"]``."""
+    out = clean_up(mesh)
+    if "cleanup" not in out.meta:  # not an all-quad mesh: left as it was
+        return out
+    return out.with_meta(seconds=mesh.meta.get("seconds", 0.0) + out.meta["cleanup"]["seconds"])

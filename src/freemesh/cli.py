@@ -40,6 +40,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", type=Path, default=None, help="policy file (default: shipped)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--odd-boundary", choices=["split", "error"], default="split")
+    p.add_argument(
+        "--no-cleanup",
+        dest="cleanup",
+        action="store_false",
+        help="keep the policy's mesh as it is (no topological clean-up)",
+    )
     p.set_defaults(run=cmd_mesh)
 
     p = sub.add_parser("report", help="print the sweep tables (Table 7 / 8) from MLflow")
@@ -161,7 +167,7 @@ def cmd_mesh(args: argparse.Namespace) -> int:
     policy = MLPPolicy.load(args.model) if args.model else load_shipped_policy()
     domain = load_domain(args.domain, odd_boundary=args.odd_boundary)
     _warn(domain.warnings)
-    mesh = mesh_until_done(domain, policy, seed=args.seed)
+    mesh = mesh_until_done(domain, policy, seed=args.seed, cleanup=args.cleanup)
     write_mesh(mesh, args.output)
     return 0
 

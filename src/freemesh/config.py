@@ -88,6 +88,7 @@ class EvaluateParams:
     baselines: list[str] = field(default_factory=lambda: ["blossom", "delquad"])
     repeats: int = 1
     pictures: bool = True
+    cleanup: bool = True  #: clean the meshes up (freemesh.cleanup); the raw ones are rows too
 
 
 @dataclass

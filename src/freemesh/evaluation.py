@@ -5,7 +5,9 @@ convexity and the worst scaled Jacobian), whether the mesh is all-quad, and the 
 in elements per second (elements / ``meta.seconds``, loading and writing excluded; the median of
 ``repeats`` runs). FreeMesh takes the domain cleaned as CONTRACTS.md says (duplicates dropped,
 odd boundaries split); the baselines take it as given, as the reference figures were made —
-``gmsh_same_boundary`` adds DelQuad on FreeMesh's exact boundary too.
+``gmsh_same_boundary`` adds DelQuad on FreeMesh's exact boundary too. With ``cleanup`` (the
+default) ``freemesh`` is the cleaned-up mesh (:mod:`freemesh.cleanup`, its time included) and
+``freemesh-raw`` the same meshing before the clean-up, so both come from one meshing per repeat.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from freemesh.attempts import mesh_until_done
+from freemesh.attempts import cleaned, mesh_until_done
 from freemesh.baselines import BaselineError, gmsh_quad_mesh, load_as_given
 from freemesh.domain import load_domain
 from freemesh.mesh import Mesh
@@ -44,6 +46,7 @@ class EvalConfig:
     baselines: tuple[str, ...] = ("blossom", "delquad")
     gmsh_same_boundary: bool = True
     mesher: MesherConfig = field(default_factory=MesherConfig)
+    cleanup: bool = True
 
 
 def evaluate_domains(
@@ -53,38 +56,55 @@ def evaluate_domains(
     cfg = cfg or EvalConfig()
     rows, meshes = [], {}
     for path in paths:
-        runs = [("freemesh", lambda p=path: mesh_until_done(load_domain(p), policy, cfg.mesher))]
+
+        def freemesh(p=path) -> list[Mesh]:
+            raw = mesh_until_done(load_domain(p), policy, cfg.mesher, cleanup=False)
+            return [cleaned(raw), raw] if cfg.cleanup else [raw]
+
+        runs = [(("freemesh", "freemesh-raw") if cfg.cleanup else ("freemesh",), freemesh)]
         for m in cfg.baselines:
-            runs.append((f"gmsh-{m}", lambda p=path, m=m: gmsh_quad_mesh(load_as_given(p), m)))
+            runs.append(((f"gmsh-{m}",), lambda p=path, m=m: [gmsh_quad_mesh(load_as_given(p), m)]))
         if cfg.gmsh_same_boundary:
             runs.append(
-                ("gmsh-delquad-same", lambda p=path: gmsh_quad_mesh(load_domain(p), "delquad"))
+                (("gmsh-delquad-same",), lambda p=path: [gmsh_quad_mesh(load_domain(p), "delquad")])
             )
-        for method, run in runs:
-            row = {"domain": Path(path).stem, "method": method}
+        for methods, run in runs:
             try:
+                # results[i][j]: repeat i, method j (one meshing can give several rows)
                 results = [run() for _ in range(max(1, cfg.repeats))]
             except (MeshingError, BaselineError) as exc:
-                rows.append({**row, "ok": False, "error": str(exc)})
+                for method in methods:
+                    rows.append(
+                        {
+                            "domain": Path(path).stem,
+                            "method": method,
+                            "ok": False,
+                            "error": str(exc),
+                        }
+                    )
                 continue
-            mesh = results[0]
-            seconds = statistics.median(r.meta["seconds"] for r in results)
-            q = mesh_quality(mesh)
-            rows.append(
-                {
-                    **row,
-                    "ok": True,
-                    "error": "",
-                    **{k: q[k] for k in QUALITY_KEYS},
-                    "all_quad": q["triangles"] == 0,
-                    "seconds": seconds,
-                    "elements_per_second": mesh.n_elements / seconds if seconds > 0 else np.inf,
-                    "boundary_nodes_kept": _boundary_kept(mesh, path, method),
-                }
-            )
-            if keep_meshes:
-                meshes[(row["domain"], method)] = mesh
+            for j, method in enumerate(methods):
+                mesh = results[0][j]
+                seconds = statistics.median(r[j].meta["seconds"] for r in results)
+                rows.append(_row(Path(path), method, mesh, seconds))
+                if keep_meshes:
+                    meshes[(Path(path).stem, method)] = mesh
     return pd.DataFrame(rows), meshes
+
+
+def _row(path: Path, method: str, mesh: Mesh, seconds: float) -> dict:
+    q = mesh_quality(mesh)
+    return {
+        "domain": path.stem,
+        "method": method,
+        "ok": True,
+        "error": "",
+        **{k: q[k] for k in QUALITY_KEYS},
+        "all_quad": q["triangles"] == 0,
+        "seconds": seconds,
+        "elements_per_second": mesh.n_elements / seconds if seconds > 0 else np.inf,
+        "boundary_nodes_kept": _boundary_kept(mesh, path, method),
+    }
 
 
 def _boundary_kept(mesh: Mesh, path, method: str) -> bool:
@@ -93,7 +113,7 @@ def _boundary_kept(mesh: Mesh, path, method: str) -> bool:
     FreeMesh is given the cleaned boundary (CONTRACTS.md: coincident points dropped with a
     warning), the baselines the boundary as it stands in the file.
     """
-    domain = load_domain(path) if method in ("freemesh", "gmsh-delquad-same") else None
+    domain = load_domain(path) if method.startswith("freemesh") or method.endswith("same") else None
     given = (domain or load_as_given(path)).boundary_points
     nodes = {tuple(p) for p in mesh.nodes.tolist()}
     return all(tuple(p) in nodes for p in given.tolist())

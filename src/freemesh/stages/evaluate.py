@@ -54,7 +54,11 @@ def main() -> None:
         rows, meshes = evaluate_domains(
             paths,
             policy,
-            EvalConfig(repeats=cfg["repeats"], baselines=tuple(cfg["baselines"])),
+            EvalConfig(
+                repeats=cfg["repeats"],
+                baselines=tuple(cfg["baselines"]),
+                cleanup=cfg["cleanup"],
+            ),
             keep_meshes=cfg["pictures"],
         )
         args.out.mkdir(parents=True, exist_ok=True)

@@ -19,9 +19,15 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("data/fnn"))
     args = ap.parse_args()
     params = section(load_params(), "fnn")
+    samples = pd.read_parquet(args.samples)
+    if len(samples) < 2:
+        raise SystemExit(
+            f"error: {len(samples)} training sample(s) in {args.samples}: no A2C episode "
+            "qualified; lower extraction.threshold or extraction.min_elements"
+        )
     with StageRun("fnn_train", {"fnn": params}) as run:
         cfg = dataclass_from(FNNConfig, params)
-        policy, history = train_fnn(pd.read_parquet(args.samples), cfg)
+        policy, history = train_fnn(samples, cfg)
         args.out.mkdir(parents=True, exist_ok=True)
         policy.save(args.out / "policy.npz")
         write_csv(pd.DataFrame(history), args.out / "history.csv")
