@@ -43,7 +43,7 @@ import numpy as np
 
 from freemesh.geometry import corner_angles
 from freemesh.mesh import Mesh
-from freemesh.smoothing import smooth
+from freemesh.smoothing import convex_ok, smooth
 
 
 @dataclass
@@ -104,15 +104,6 @@ def valence_cost(mesh: Mesh) -> int:
     used = np.zeros(n, dtype=bool)
     used[mesh.quads.ravel()] = True
     return int(node_costs(valence, ideal)[used].sum())
-
-
-def _convex(points: np.ndarray, min_sine: float) -> bool:
-    """Every quad of ``(m, 4, 2)`` turns left at each corner with sine above ``min_sine``."""
-    e = np.roll(points, -1, axis=1) - points
-    prev = np.roll(e, 1, axis=1)
-    cross = prev[..., 0] * e[..., 1] - prev[..., 1] * e[..., 0]
-    norms = np.linalg.norm(prev, axis=-1) * np.linalg.norm(e, axis=-1)
-    return bool(np.all(cross > min_sine * norms))
 
 
 #: Laplacian steps tried on an operation's own nodes before it is given up as invalid.
@@ -200,7 +191,7 @@ class _QuadMesh:
         polys = list(add)
         for n in moves:
             polys += [self.quads[qi] for qi in self.around[n] if qi not in drop]
-        return _convex(x[np.asarray(polys, dtype=np.int64)], self.min_sine)
+        return bool(convex_ok(x, np.asarray(polys, dtype=np.int64), self.min_sine).all())
 
     def placement(
         self, drop: set[int], add: list[list[int]], moves: dict[int, np.ndarray]

@@ -25,7 +25,7 @@ def _edges(quads: np.ndarray) -> np.ndarray:
     return np.unique(e, axis=0)
 
 
-def _convex_ok(nodes: np.ndarray, quads: np.ndarray, min_sine: float) -> np.ndarray:
+def convex_ok(nodes: np.ndarray, quads: np.ndarray, min_sine: float) -> np.ndarray:
     """Per quad: every corner turns left with sine above ``min_sine``."""
     q = nodes[quads]
     e = np.roll(q, -1, axis=1) - q
@@ -78,9 +78,9 @@ def smooth(
             keep = used[worst_new < worst_old - 1e-12]
             trial[keep] = x[keep]
         # Put back the nodes of every quad the sweep would make invalid, until none is.
-        was_ok = _convex_ok(x, quads, min_sine)
+        was_ok = convex_ok(x, quads, min_sine)
         for _ in range(8):
-            bad = ~_convex_ok(trial, quads, min_sine) & was_ok
+            bad = ~convex_ok(trial, quads, min_sine) & was_ok
             if not bad.any():
                 break
             back = np.unique(quads[bad].ravel())
