@@ -23,12 +23,14 @@ Laplacian steps of its own inside nodes. Where no single operation helps, a rota
 the cost is tried if a cost-lowering operation follows next to it (up to ``lookahead`` such
 moves in a row): that walks an irregular node towards one it can cancel with. Boundary nodes
 never move and boundary edges never change, so the domain is kept exactly. The operations run
-to a fixed point in a deterministic order (node and quad ids ascending); the cost falls with
-every step, so it ends. Then the mesh is smoothed with the boundary fixed
-(:mod:`freemesh.smoothing`, which never makes a quad invalid).
+to a fixed point in a deterministic order (node and quad ids ascending), each pass after the
+first only near what the last one changed; the cost falls with every step, so it ends. Then the
+mesh is smoothed with the boundary fixed (:mod:`freemesh.smoothing`, which never makes a quad
+invalid).
 
-Measured on the paper's D1-D10 meshed by the shipped policy: singularity 176.5 -> 63.9 on
-average, and every shape metric better (README, benchmarks/paper_domains.py).
+Measured on the paper's D1-D10 meshed by the shipped policy: singularity 176.5 -> 63.6 on
+average, and every shape metric better, for about half a second per domain (README,
+benchmarks/paper_domains.py).
 
 Quads are ``(Q, 4)`` node ids, counter-clockwise (conventions of :mod:`freemesh.geometry`).
 """
@@ -108,6 +110,8 @@ def valence_cost(mesh: Mesh) -> int:
 
 #: Laplacian steps tried on an operation's own nodes before it is given up as invalid.
 RELAX_STEPS = 4
+#: After the first pass, only nodes this many edges from a change are searched again.
+RINGS = 4
 
 
 class _QuadMesh:
@@ -126,6 +130,18 @@ class _QuadMesh:
         self.min_sine = min_sine
         self.nbrs: list[set[int]] = [set() for _ in range(len(nodes))]
         self.refresh(range(len(nodes)))
+        #: The nodes each operation carried out (and not undone) touched.
+        self.changes: list[set[int]] = []
+
+    def near_changes(self, rings: int) -> set[int]:
+        """The nodes within ``rings`` edges of a node an operation touched since the last call."""
+        near = set().union(*self.changes) if self.changes else set()
+        self.changes.clear()
+        frontier = set(near)
+        for _ in range(rings):
+            frontier = {m for n in frontier for m in self.nbrs[n]} - near
+            near |= frontier
+        return near
 
     # -- topology -------------------------------------------------------------------------
     def neighbours(self, n: int, drop=frozenset(), add=()) -> set[int]:
@@ -229,7 +245,9 @@ class _QuadMesh:
         for n, p in moves.items():
             self.x[n] = p
         self.deleted |= gone
-        self.refresh({n for _, q in dropped for n in q} | {n for q in add for n in q})
+        touched = {n for _, q in dropped for n in q} | {n for q in add for n in q}
+        self.refresh(touched)
+        self.changes.append(touched)
         return dropped, new, old, gone
 
     def undo(self, record: tuple) -> None:
@@ -246,6 +264,7 @@ class _QuadMesh:
             self.x[n] = p
         self.deleted -= gone
         self.refresh({n for _, q in dropped for n in q})
+        self.changes.pop()  # undo always takes back the latest operation
 
     # -- the three operations, as candidates (gain, drop, add, gone, first placement) -------
     def collapses(self, qi: int) -> Iterator[tuple]:
@@ -390,15 +409,16 @@ def clean_up(
     t0 = time.perf_counter()
     qm = _QuadMesh(mesh.nodes, mesh.quads, min_sine)
     stats = CleanupStats(cost_before=qm.cost())
-    changed = True
-    while changed and stats.passes < max_passes:
-        changed = False
+    todo = range(len(qm.x))
+    while todo and stats.passes < max_passes:
         stats.passes += 1
-        for n in range(len(qm.x)):
+        for n in sorted(todo):
             if n in qm.deleted or not qm.irregular(n):
                 continue
-            if qm.improve_at(n, stats) or (lookahead and qm.improve_by_moving(n, stats, lookahead)):
-                changed = True
+            if not qm.improve_at(n, stats) and lookahead:
+                qm.improve_by_moving(n, stats, lookahead)
+        # Only where something changed can a search that failed succeed now.
+        todo = qm.near_changes(RINGS)
     stats.cost_after = qm.cost()
     quads = np.array([q for q in qm.quads if q is not None], dtype=np.int64)
     keep = np.zeros(len(qm.x), dtype=bool)
