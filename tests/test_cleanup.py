@@ -175,12 +175,12 @@ def test_clean_up_keeps_every_invariant_on_random_split_grids(case):
     "name, golden",
     [
         # singularity and cost before, then after, on one pass of the shipped policy
-        ("bracket", (28, 78, 10, 28)),
+        ("bracket", (28, 78, 11, 28)),
         ("plate_hole", (16, 44, 7, 20)),
         ("pentagon", (7, 14, 3, 6)),
         ("bottleneck", (14, 28, 4, 8)),
         ("wedge", (6, 12, 4, 8)),
-        ("uneven", (36, 86, 8, 24)),
+        ("uneven", (36, 86, 9, 28)),
     ],
 )
 def test_golden_counts_with_the_shipped_policy(name, golden):

@@ -18,15 +18,16 @@ The cost of a node that is ``d`` edges off its ideal is ``d**2 + (d > 0)``: squa
 defects for one large one (which spoils the angles), plus one per irregular node, so their
 count, what the singularity metric reads, falls with the total. An operation is applied only
 where it lowers the cost of the nodes it touches, and where every quad it changes is strictly
-convex with each corner's sine above ``min_sine`` — at the positions it leaves or after a few
-Laplacian steps of its own inside nodes. Where no single operation helps, a rotation that keeps
-the cost is tried if a cost-lowering operation follows next to it (up to ``lookahead`` such
-moves in a row): that walks an irregular node towards one it can cancel with. Boundary nodes
-never move and boundary edges never change, so the domain is kept exactly. The operations run
-to a fixed point in a deterministic order (node and quad ids ascending), each pass after the
-first only near what the last one changed; the cost falls with every step, so it ends. Then the
-mesh is smoothed with the boundary fixed (:mod:`freemesh.smoothing`, which never makes a quad
-invalid).
+convex with each corner's sine above ``min_sine`` and the worst of them at most
+``QUALITY_SLACK`` worse (eq. 14) than the worst of the quads it replaces — at the positions it
+leaves or after a few Laplacian steps of its own inside nodes. Where no single operation helps,
+a rotation that keeps the cost is tried if a cost-lowering operation follows next to it (up to
+``lookahead`` such moves in a row): that walks an irregular node towards one it can cancel
+with. Boundary nodes never move and boundary edges never change, so the domain is kept
+exactly. The operations run to a fixed point in a deterministic order (node and quad ids
+ascending), each pass after the first only near what the last one changed; the cost falls with
+every step, so it ends. Then the mesh is smoothed with the boundary fixed
+(:mod:`freemesh.smoothing`, which never makes a quad invalid).
 
 Measured on the paper's D1-D10 meshed by the shipped policy: singularity 176.5 -> 63.6 on
 average, and every shape metric better, for about half a second per domain (README,
@@ -45,6 +46,7 @@ import numpy as np
 
 from freemesh.geometry import corner_angles
 from freemesh.mesh import Mesh
+from freemesh.quality import element_quality
 from freemesh.smoothing import convex_ok, smooth
 
 
@@ -112,6 +114,9 @@ def valence_cost(mesh: Mesh) -> int:
 RELAX_STEPS = 4
 #: After the first pass, only nodes this many edges from a change are searched again.
 RINGS = 4
+#: How much worse (eq. 14) an operation may make the worst quad it changes: the cost alone
+#: would shear quads where the boundary's spacing changes (coarse to fine).
+QUALITY_SLACK = 0.1
 
 
 class _QuadMesh:
@@ -204,10 +209,13 @@ class _QuadMesh:
             x = x.copy()
             for n, p in moves.items():
                 x[n] = p
-        polys = list(add)
-        for n in moves:
-            polys += [self.quads[qi] for qi in self.around[n] if qi not in drop]
-        return bool(convex_ok(x, np.asarray(polys, dtype=np.int64), self.min_sine).all())
+        moved = {qi for n in moves for qi in self.around[n]} - drop
+        new = np.asarray(list(add) + [self.quads[qi] for qi in sorted(moved)], dtype=np.int64)
+        if not convex_ok(x, new, self.min_sine).all():
+            return False
+        old = np.asarray([self.quads[qi] for qi in sorted(drop | moved)], dtype=np.int64)
+        worst_old = element_quality(self.x[old]).min()
+        return bool(element_quality(x[new]).min() >= worst_old - QUALITY_SLACK)
 
     def placement(
         self, drop: set[int], add: list[list[int]], moves: dict[int, np.ndarray]
