@@ -29,8 +29,8 @@ ascending), each pass after the first only near what the last one changed; the c
 every step, so it ends. Then the mesh is smoothed with the boundary fixed
 (:mod:`freemesh.smoothing`, which never makes a quad invalid).
 
-Measured on the paper's D1-D10 meshed by the shipped policy: singularity 176.5 -> 63.6 on
-average, and every shape metric better, for about half a second per domain (README,
+Measured on the paper's D1-D10 meshed by the shipped policy: singularity 176.5 -> 64.0 on
+average, and every shape metric better, for 0.1-2.8 s a domain (README,
 benchmarks/paper_domains.py).
 
 Quads are ``(Q, 4)`` node ids, counter-clockwise (conventions of :mod:`freemesh.geometry`).
