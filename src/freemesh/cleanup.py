@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
@@ -58,16 +58,6 @@ class CleanupStats:
     passes: int = 0
     cost_before: int = 0
     cost_after: int = 0
-
-    def as_dict(self) -> dict[str, int]:
-        return {
-            "collapses": self.collapses,
-            "rotations": self.rotations,
-            "doublets": self.doublets,
-            "cost_before": self.cost_before,
-            "cost_after": self.cost_after,
-            "passes": self.passes,
-        }
 
 
 def boundary_nodes(quads: np.ndarray, n_nodes: int) -> np.ndarray:
@@ -183,7 +173,7 @@ class _QuadMesh:
 
     def cost(self) -> int:
         return sum(
-            self.node_cost(n, len(self.neighbours(n)))
+            self.node_cost(n, self.valence(n))
             for n in range(len(self.x))
             if self.around[n] and n not in self.deleted
         )
@@ -198,40 +188,49 @@ class _QuadMesh:
         """Cost removed by giving the nodes of ``valence`` those edge counts (and ``gone`` none)."""
         out = 0
         for n, v in valence.items():
-            out += self.node_cost(n, len(self.nbrs[n])) - self.node_cost(n, v)
+            out += self.node_cost(n, self.valence(n)) - self.node_cost(n, v)
         if gone is not None:
-            out += self.node_cost(gone, len(self.nbrs[gone]))
+            out += self.node_cost(gone, self.valence(gone))
         return out
 
-    def valid(self, drop: set[int], add: list[list[int]], moves: dict[int, np.ndarray]) -> bool:
+    def _changed(self, drop: set[int], moves: dict) -> list[int]:
+        """The existing quads an operation changes: those it drops and those round a moved node."""
+        return sorted(drop | {qi for n in moves for qi in self.around[n]})
+
+    def valid(
+        self, drop: set[int], add: list[list[int]], moves: dict[int, np.ndarray], worst_old: float
+    ) -> bool:
         x = self.x
         if moves:
             x = x.copy()
             for n, p in moves.items():
                 x[n] = p
-        moved = {qi for n in moves for qi in self.around[n]} - drop
-        new = np.asarray(list(add) + [self.quads[qi] for qi in sorted(moved)], dtype=np.int64)
+        kept = [self.quads[qi] for qi in self._changed(drop, moves) if qi not in drop]
+        new = np.asarray(list(add) + kept, dtype=np.int64)
         if not convex_ok(x, new, self.min_sine).all():
             return False
-        old = np.asarray([self.quads[qi] for qi in sorted(drop | moved)], dtype=np.int64)
-        worst_old = element_quality(self.x[old]).min()
         return bool(element_quality(x[new]).min() >= worst_old - QUALITY_SLACK)
+
+    def worst_quality(self, quads: list[int]) -> float:
+        return float(element_quality(self.x[np.asarray([self.quads[qi] for qi in quads])]).min())
 
     def placement(
         self, drop: set[int], add: list[list[int]], moves: dict[int, np.ndarray]
     ) -> dict[int, np.ndarray] | None:
         """``moves`` if the changed quads are valid with them; else the inside corners of the new
         quads relaxed a few Laplacian steps towards their new neighbours, if that is valid."""
-        if self.valid(drop, add, moves):
+        if self.valid(drop, add, moves, self.worst_quality(self._changed(drop, moves))):
             return moves
         free = sorted({n for q in add for n in q if not self.boundary[n]})
         ring = {n: sorted(self.neighbours(n, drop, add) - {n}) for n in free}
         trial = {n: moves.get(n, self.x[n]) for n in free}
+        # The relaxed steps all move the same nodes: the quads they replace are the same.
+        worst_old = self.worst_quality(self._changed(drop, trial))
         for _ in range(RELAX_STEPS):
             for n in free:
                 pts = [trial[m] if m in trial else self.x[m] for m in ring[n]]
                 trial[n] = np.mean(pts, axis=0)
-            if self.valid(drop, add, trial):
+            if self.valid(drop, add, trial, worst_old):
                 return trial
         return None
 
@@ -341,7 +340,7 @@ class _QuadMesh:
 
     # -- the search ----------------------------------------------------------------------------
     def irregular(self, n: int) -> bool:
-        return bool(self.around[n]) and self.node_cost(n, len(self.neighbours(n))) > 0
+        return bool(self.around[n]) and self.node_cost(n, self.valence(n)) > 0
 
     def improve_at(self, n: int, stats: CleanupStats) -> bool:
         """The operation around node ``n`` that lowers the cost most, if there is one."""
@@ -436,5 +435,5 @@ def clean_up(
     quads = renumber[quads]
     fixed = qm.boundary[keep]
     nodes = smooth(nodes, quads, fixed, smoothing, smoothing_iterations)
-    meta = {**stats.as_dict(), "seconds": time.perf_counter() - t0}
+    meta = {**asdict(stats), "seconds": time.perf_counter() - t0}
     return replace(mesh, nodes=nodes, quads=quads, meta={**mesh.meta, "cleanup": meta})

@@ -61,38 +61,40 @@ def evaluate_domains(
             raw = mesh_until_done(load_domain(p), policy, cfg.mesher, cleanup=False)
             return [cleaned(raw), raw] if cfg.cleanup else [raw]
 
-        runs = [(("freemesh", "freemesh-raw") if cfg.cleanup else ("freemesh",), freemesh)]
+        # (row names, one meshing giving a mesh per name, given the cleaned boundary?)
+        runs = [(("freemesh", "freemesh-raw") if cfg.cleanup else ("freemesh",), freemesh, True)]
         for m in cfg.baselines:
-            runs.append(((f"gmsh-{m}",), lambda p=path, m=m: [gmsh_quad_mesh(load_as_given(p), m)]))
+            runs.append(
+                ((f"gmsh-{m}",), lambda p=path, m=m: [gmsh_quad_mesh(load_as_given(p), m)], False)
+            )
         if cfg.gmsh_same_boundary:
             runs.append(
-                (("gmsh-delquad-same",), lambda p=path: [gmsh_quad_mesh(load_domain(p), "delquad")])
+                (
+                    ("gmsh-delquad-same",),
+                    lambda p=path: [gmsh_quad_mesh(load_domain(p), "delquad")],
+                    True,
+                )
             )
-        for methods, run in runs:
+        for methods, run, cleaned_boundary in runs:
             try:
                 # results[i][j]: repeat i, method j (one meshing can give several rows)
                 results = [run() for _ in range(max(1, cfg.repeats))]
             except (MeshingError, BaselineError) as exc:
-                for method in methods:
-                    rows.append(
-                        {
-                            "domain": Path(path).stem,
-                            "method": method,
-                            "ok": False,
-                            "error": str(exc),
-                        }
-                    )
+                rows += [
+                    {"domain": Path(path).stem, "method": m, "ok": False, "error": str(exc)}
+                    for m in methods
+                ]
                 continue
             for j, method in enumerate(methods):
                 mesh = results[0][j]
                 seconds = statistics.median(r[j].meta["seconds"] for r in results)
-                rows.append(_row(Path(path), method, mesh, seconds))
+                rows.append(_row(Path(path), method, mesh, seconds, cleaned_boundary))
                 if keep_meshes:
                     meshes[(Path(path).stem, method)] = mesh
     return pd.DataFrame(rows), meshes
 
 
-def _row(path: Path, method: str, mesh: Mesh, seconds: float) -> dict:
+def _row(path: Path, method: str, mesh: Mesh, seconds: float, cleaned_boundary: bool) -> dict:
     q = mesh_quality(mesh)
     return {
         "domain": path.stem,
@@ -103,18 +105,17 @@ def _row(path: Path, method: str, mesh: Mesh, seconds: float) -> dict:
         "all_quad": q["triangles"] == 0,
         "seconds": seconds,
         "elements_per_second": mesh.n_elements / seconds if seconds > 0 else np.inf,
-        "boundary_nodes_kept": _boundary_kept(mesh, path, method),
+        "boundary_nodes_kept": _boundary_kept(mesh, path, cleaned_boundary),
     }
 
 
-def _boundary_kept(mesh: Mesh, path, method: str) -> bool:
+def _boundary_kept(mesh: Mesh, path, cleaned_boundary: bool) -> bool:
     """Every boundary point the method was given is a node of the mesh, bit for bit.
 
     FreeMesh is given the cleaned boundary (CONTRACTS.md: coincident points dropped with a
     warning), the baselines the boundary as it stands in the file.
     """
-    domain = load_domain(path) if method.startswith("freemesh") or method.endswith("same") else None
-    given = (domain or load_as_given(path)).boundary_points
+    given = (load_domain(path) if cleaned_boundary else load_as_given(path)).boundary_points
     nodes = {tuple(p) for p in mesh.nodes.tolist()}
     return all(tuple(p) in nodes for p in given.tolist())
 

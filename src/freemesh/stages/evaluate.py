@@ -21,19 +21,24 @@ from freemesh.stages.common import write_csv, write_json
 from freemesh.tracking import StageRun, shared_dir
 
 
-def best_round(evolve_dir: Path) -> Path:
-    rounds = sorted(evolve_dir.glob("r*/metrics.json"))
+def read_rounds(evolve_dir: Path) -> list[tuple[Path, dict]]:
+    """Every evolution round's folder and its ``metrics.json``, in folder order."""
+    rounds = [
+        (p.parent, yaml.safe_load(p.read_text()))
+        for p in sorted(evolve_dir.glob("r*/metrics.json"))
+    ]
     if not rounds:
         raise SystemExit(f"error: no evolution rounds under {evolve_dir}")
-    return max(
-        rounds, key=lambda p: (yaml.safe_load(p.read_text()).get("score", 0.0), str(p))
-    ).parent
+    return rounds
 
 
-def rounds_table(evolve_dir: Path) -> pd.DataFrame:
+def best_round(rounds: list[tuple[Path, dict]]) -> Path:
+    return max(rounds, key=lambda r: (r[1].get("score", 0.0), str(r[0] / "metrics.json")))[0]
+
+
+def rounds_table(rounds: list[tuple[Path, dict]]) -> pd.DataFrame:
     """Table 6: one row per evolution round (elements, valid elements, samples, validation)."""
-    rows = [yaml.safe_load(p.read_text()) for p in sorted(evolve_dir.glob("r*/metrics.json"))]
-    return pd.DataFrame(rows).sort_values("round").reset_index(drop=True)
+    return pd.DataFrame([m for _, m in rounds]).sort_values("round").reset_index(drop=True)
 
 
 def main() -> None:
@@ -43,7 +48,8 @@ def main() -> None:
     args = ap.parse_args()
     params = load_params()
     cfg = section(params, "evaluate")
-    chosen = best_round(args.evolve)
+    rounds = read_rounds(args.evolve)
+    chosen = best_round(rounds)
     policy = MLPPolicy.load(chosen / "policy.npz")
     paths = [Path(p) for p in cfg["domains"]]
     paper = shared_dir() / "benchmarks" / "paper_domains"
@@ -63,7 +69,7 @@ def main() -> None:
         )
         args.out.mkdir(parents=True, exist_ok=True)
         write_csv(rows, args.out / "rows.csv")
-        write_csv(rounds_table(args.evolve), args.out / "rounds.csv")
+        write_csv(rounds_table(rounds), args.out / "rounds.csv")
         pictures = {}
         if cfg["pictures"]:
             from freemesh.plot import plot_mesh
