@@ -126,6 +126,7 @@ stages:
         - src/freemesh/errors.py
         - src/freemesh/extraction/candidate_kernels.py
         - src/freemesh/extraction/closures.py
+        - src/freemesh/extraction/dead_ends.py
         - src/freemesh/extraction/fan.py
         - src/freemesh/extraction/front.py
         - src/freemesh/extraction/kernels.py
@@ -142,6 +143,7 @@ stages:
         - src/freemesh/geom/mesh.py
         - src/freemesh/geom/planar.py
         - src/freemesh/geom/quality.py
+        - src/freemesh/geom/sizefield.py
         - src/freemesh/io/domain_files.py
         - src/freemesh/io/files.py
         - src/freemesh/io/places.py
@@ -182,6 +184,7 @@ stages:
       - src/freemesh/extraction/cleanup_kernels.py
       - src/freemesh/extraction/cleanup_search.py
       - src/freemesh/extraction/closures.py
+      - src/freemesh/extraction/dead_ends.py
       - src/freemesh/extraction/fan.py
       - src/freemesh/extraction/front.py
       - src/freemesh/extraction/kernels.py
@@ -197,6 +200,7 @@ stages:
       - src/freemesh/geom/mesh.py
       - src/freemesh/geom/planar.py
       - src/freemesh/geom/quality.py
+      - src/freemesh/geom/sizefield.py
       - src/freemesh/io/domain_files.py
       - src/freemesh/io/files.py
       - src/freemesh/io/places.py

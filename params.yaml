@@ -111,15 +111,16 @@ mesher:
   - 0.35
   - 0.6
   ring_points: 8
-  steps_per_vertex: 60
+  steps_per_quad: 15
   max_steps_extra: 1000
   choose: first
-  checks_per_vertex: 300
+  checks_per_quad: 60
   small_loop_budget: 20000
   max_absorbs: 40
   max_backtracks: 40
   search_vertices: 30
   quadrangulate_below: 0
+  size_pull: 0.5
   smoothing: laplacian
   smoothing_iterations: 30
   ladder:

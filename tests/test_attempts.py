@@ -33,7 +33,9 @@ def test_the_first_rung_that_finishes_gives_the_mesh():
     # The plain mesher (the paper's) has no closure that always exists, so a rung can fail.
     domain = load_domain(DOMAINS / "bracket.json")
     policy = GeometricPolicy()
-    two = MesherConfig(fallback="plain", ladder=(IMPOSSIBLE, LADDER[0]), cleanup=False)
+    two = MesherConfig(
+        fallback="plain", size_pull=0.0, ladder=(IMPOSSIBLE, LADDER[0]), cleanup=False
+    )
     mesh = mesh_until_done(domain, policy, two)
     assert mesh.meta["attempt"] == 2 and mesh.meta["attempts"] == 2
     assert mesh.meta["seconds"] >= mesh.meta["seconds_last_attempt"]

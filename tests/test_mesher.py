@@ -89,7 +89,7 @@ def test_out_of_work_the_mesher_quadrangulates_what_is_left():
     mesh is finished, valid and exact; the plain mesher, which has no such closure, stops with
     one line instead."""
     domain = load_domain(DOMAINS / "plate_hole.json")
-    short = MesherConfig(steps_per_vertex=0, max_steps_extra=5)
+    short = MesherConfig(steps_per_quad=0, max_steps_extra=5)
     mesh = mesh_domain(domain, GeometricPolicy(), short)
     check_mesh(mesh, domain)
     assert mesh.meta["steps"] <= 7 and mesh.meta["quadrangulated"] >= 1
@@ -132,7 +132,7 @@ def test_out_of_work_any_domain_finishes_holes_and_all(name, steps):
     """A loop that still walks its cut lines is split by a chord to the hole, then closed."""
     domain = load_domain(DOMAINS / f"{name}.json")
     mesh = mesh_domain(
-        domain, GeometricPolicy(), MesherConfig(steps_per_vertex=0, max_steps_extra=steps)
+        domain, GeometricPolicy(), MesherConfig(steps_per_quad=0, max_steps_extra=steps)
     )
     check_mesh(mesh, domain)
     assert mesh.meta["quadrangulated"] >= 1
@@ -140,15 +140,7 @@ def test_out_of_work_any_domain_finishes_holes_and_all(name, steps):
 
 @pytest.mark.parametrize("kind", ["holes", "walk", "spikes", "neck", "uneven", "star"])
 @pytest.mark.parametrize("seed", [1, 2])
-def test_random_domains_finish_on_the_first_pass(kind, seed, request):
-    if (kind, seed) == ("star", 2):
-        request.applymarker(
-            pytest.mark.xfail(
-                strict=True,
-                reason="known: an 8-vertex loop with 11 and 338 degree corners that "
-                "quadrangulation does not close yet",
-            )
-        )
+def test_random_domains_finish_on_the_first_pass(kind, seed):
     from freemesh.extraction.policy import load_shipped_policy
     from freemesh.geom.generate import random_domain
 

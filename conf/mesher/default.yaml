@@ -23,15 +23,16 @@ smallest_loop_first: false
 # Radii (local units) of the rings of fallback points around the predicted point.
 rings: [0.15, 0.35, 0.6]
 ring_points: 8
-# Step bound: this many steps per boundary vertex, plus ``max_steps_extra``.
-steps_per_vertex: 60
+# Step bound: this many steps per expected quad (:func:`expected_quads`), plus
+# ``max_steps_extra``.
+steps_per_quad: 15
 max_steps_extra: 1000
 # "first": the first acceptable candidate in the fixed order; "best": the best by eq. 18.
 choose: first
-# Work bound: validity checks per boundary vertex (plus 100,000); when it is spent, every
-# loop left is quadrangulated. D1-D10 use less than a third of it; spending more on search
-# leaves loops too misshapen to close well (measured on D4 refined x8).
-checks_per_vertex: 300
+# Work bound: validity checks per expected quad (plus 100,000); when it is spent, every
+# loop left is quadrangulated. Spending much more on search leaves loops too misshapen to
+# close well (measured on D4 refined x8).
+checks_per_quad: 60
 # Validity checks a depth-first search may spend on closing one small stuck loop.
 small_loop_budget: 20000
 # When stuck: times the quads around the smallest loop may be given back and remeshed ...
@@ -45,6 +46,11 @@ search_vertices: 30
 # splits and templates); larger ones first get the quads round them given back. 0 (the
 # default, measured better on D1-D10): only once the absorbs or the work bound are spent.
 quadrangulate_below: 0
+# How far the policy's points follow the size the boundary asks for
+# (:mod:`freemesh.geom.sizefield`): its local unit is ``|P_0 P_r1|**(1 - size_pull) *
+# h(P_0)**size_pull``. 0 is the paper's (the unit is ``|P_0 P_r1|``, eq. 13): elements then
+# drift in size from layer to layer, which adds up on domains many layers deep.
+size_pull: 0.5
 smoothing: laplacian
 smoothing_iterations: 30
 # The settings ``freemesh mesh`` and the evaluation try in turn until one finishes.

@@ -27,6 +27,8 @@ evolve:
   max_elements: null
 mesher:
   fallback: plain
+  # eq. 13's unit as the paper has it: the policy's points do not follow a size field.
+  size_pull: 0.0
   cleanup: false
   ladder: [{min_area_fraction: 0.1}]
 evaluate:

@@ -97,6 +97,12 @@ def absorb_around_smallest_loop(front: Front, keys: list) -> int:
     return max(len(lp) for lp in front.loops if members & set(lp.ids.tolist()))
 
 
+#: A star whose worst quad is below this element quality (eq. 14-16) is not cut: the
+#: absorbs and the quadrangulation that follow close such a loop better (D6: a star's sliver
+#: of scaled Jacobian 0.05 where the absorb's remeshing gave 0.34).
+STAR_MIN_QUALITY = 0.3
+
+
 def star_closure(front: Front, tol: Tolerances, keys: list) -> bool:
     """Fill a small stuck loop with a star of quads round one new interior point.
 
@@ -117,7 +123,7 @@ def star_closure(front: Front, tol: Tolerances, keys: list) -> bool:
         g = np.linspace(0.1, 0.9, 9)
         grid = lo + (hi - lo) * np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
         centres = np.vstack([pts.mean(axis=0), grid])
-        best, best_q = None, 0.0
+        best, best_q = None, STAR_MIN_QUALITY
         for offset in (0, 1):
             idx = [(offset + 2 * t + j) % n for t in range(n // 2) for j in range(3)]
             tri = pts[idx].reshape(n // 2, 3, 2)

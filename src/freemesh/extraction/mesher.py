@@ -50,12 +50,14 @@ import numpy as np
 
 from freemesh.errors import MeshingError
 from freemesh.extraction import candidate_kernels, closures, rules, state
+from freemesh.extraction.dead_ends import DeadEnds
 from freemesh.extraction.front import Front, Vertex
 from freemesh.extraction.policy import Policy
 from freemesh.extraction.rules import Candidate, Rule, Tolerances
 from freemesh.extraction.smoothing import smooth
 from freemesh.geom.domain import Domain
 from freemesh.geom.mesh import Mesh
+from freemesh.geom.sizefield import SizeField
 
 
 @dataclass(frozen=True)
@@ -94,15 +96,16 @@ class MesherConfig:
     #: Radii (local units) of the rings of fallback points around the predicted point.
     rings: tuple[float, ...] = (0.15, 0.35, 0.6)
     ring_points: int = 8
-    #: Step bound: this many steps per boundary vertex, plus ``max_steps_extra``.
-    steps_per_vertex: int = 60
+    #: Step bound: this many steps per expected quad (:func:`expected_quads`), plus
+    #: ``max_steps_extra``.
+    steps_per_quad: int = 15
     max_steps_extra: int = 1000
     #: "first": the first acceptable candidate in the fixed order; "best": the best by eq. 18.
     choose: Literal["first", "best"] = "first"
-    #: Work bound: validity checks per boundary vertex (plus 100,000); when it is spent, every
-    #: loop left is quadrangulated. D1-D10 use less than a third of it; spending more on search
-    #: leaves loops too misshapen to close well (measured on D4 refined x8).
-    checks_per_vertex: int = 300
+    #: Work bound: validity checks per expected quad (plus 100,000); when it is spent, every
+    #: loop left is quadrangulated. Spending much more on search leaves loops too misshapen to
+    #: close well (measured on D4 refined x8).
+    checks_per_quad: int = 60
     #: Validity checks a depth-first search may spend on closing one small stuck loop.
     small_loop_budget: int = 20000
     #: When stuck: times the quads around the smallest loop may be given back and remeshed ...
@@ -116,6 +119,11 @@ class MesherConfig:
     #: splits and templates); larger ones first get the quads round them given back. 0 (the
     #: default, measured better on D1-D10): only once the absorbs or the work bound are spent.
     quadrangulate_below: int = 0
+    #: How far the policy's points follow the size the boundary asks for
+    #: (:mod:`freemesh.geom.sizefield`): its local unit is ``|P_0 P_r1|**(1 - size_pull) *
+    #: h(P_0)**size_pull``. 0 is the paper's (the unit is ``|P_0 P_r1|``, eq. 13): elements then
+    #: drift in size from layer to layer, which adds up on domains many layers deep.
+    size_pull: float = 0.5
     smoothing: Literal["laplacian", "smart", "none"] = "laplacian"
     smoothing_iterations: int = 30
     #: The settings ``freemesh mesh`` and the evaluation try in turn until one finishes.
@@ -159,7 +167,8 @@ def mesh_domain(
     meta = {"method": "freemesh", "domain": domain.name, "seed": seed}
     meta["warnings"] = list(domain.warnings)
     try:
-        stats = extract_all(front, policy, cfg)
+        sizes = SizeField.from_rings(domain.rings) if cfg.size_pull else None
+        stats = extract_all(front, policy, cfg, sizes)
     except MeshingError as exc:
         nodes, quads = _compact(front.nodes.copy(), _quads(front), front.n_boundary_nodes)
         raise MeshingError(str(exc), partial=Mesh(nodes, quads, meta=meta)) from None
@@ -177,6 +186,7 @@ def mesh_domain(
         "star_closures": stats.closures,
         "absorbs": stats.absorbs,
         "quadrangulated": stats.quadrangulated,
+        "checks": stats.checks,
         "rules": {Rule(k).name: v for k, v in stats.rule_counts.items()},
     }
     return Mesh(nodes=nodes, quads=quads, meta=meta)
@@ -206,17 +216,21 @@ def _stuck(front: Front, stats: MeshingStats, why: str) -> MeshingError:
     )
 
 
-def extract_all(front: Front, policy: Policy, cfg: MesherConfig) -> MeshingStats:
-    """Cut quads off ``front`` until it is empty (the region is full).
+def extract_all(
+    front: Front, policy: Policy, cfg: MesherConfig, sizes: SizeField | None = None
+) -> MeshingStats:
+    """Cut quads off ``front`` until it is empty (the region is full); ``sizes`` is the size
+    field the policy's points follow by ``cfg.size_pull``.
 
     When no quad is acceptable anywhere, the last cuts are taken back (1, 2, 4, ... of them, at
     most ``max_backtracks`` times in all) and the choice made at that point is banned there, so
     the search goes another way; the bans of deeper states are forgotten.
     """
     stats = MeshingStats()
-    stats.budget = cfg.checks_per_vertex * front.n_front_vertices() + 100_000
+    expected = expected_quads(front)
+    stats.budget = cfg.checks_per_quad * expected + 100_000
     offsets = _ring_offsets(cfg.rings, cfg.ring_points)
-    max_steps = cfg.steps_per_vertex * front.n_front_vertices() + cfg.max_steps_extra
+    max_steps = cfg.steps_per_quad * expected + cfg.max_steps_extra
     plain = cfg.fallback == "plain"
     relaxed = replace(
         cfg.tolerances, min_gap=cfg.tolerances.min_gap / 3, min_corner_deg=0.5, min_junction_deg=5.0
@@ -227,38 +241,42 @@ def extract_all(front: Front, policy: Policy, cfg: MesherConfig) -> MeshingStats
     bans: dict[int, set] = {}
     depth = 1
     search_until = 0
+    dead = None if plain else DeadEnds()
     while not front.done:
         stats.steps += 1
         if stats.checks > stats.budget or stats.steps > max_steps:
             # Out of work: every loop left closes by quadrangulation, which always exists.
             if not plain and _quadrangulate_all(front, cfg.tolerances, keys, stats):
+                dead.clear()
                 continue
             why = f"gave up after {stats.checks} validity checks and {stats.steps} steps"
             raise _stuck(front, stats, why)
         banned = bans.get(len(front.elements), set())
         cand = closures.small_loop_closure(front, cfg.tolerances, banned)
         if cand is None and plain:
-            cand = _plain_step(front, policy, cfg, stats)
+            cand = _plain_step(front, policy, cfg, stats, sizes)
             if cand is None:
                 raise _stuck(front, stats, "stuck: no valid quad of the policy at any vertex")
         if cand is None:
             step_cfg = cfg if stats.steps >= search_until else replace(cfg, choose="best")
-            cand = _step(front, policy, step_cfg, offsets, stats, banned)
+            cand = _step(front, policy, step_cfg, offsets, stats, banned, sizes, dead)
         if cand is None:
             stats.relaxed += 1
             cfg_relaxed = replace(cfg, tolerances=relaxed)
-            cand = _search(front, policy, cfg_relaxed, offsets, 0.0, None, banned, stats)
+            cand = _search(front, policy, cfg_relaxed, offsets, 0.0, (), banned, stats, sizes)
         if cand is None and (
             closures.star_closure(front, cfg.tolerances, keys)
             or closures.solve_small_loop(front, relaxed, keys, cfg.small_loop_budget, stats)
         ):
             stats.closures += 1
+            dead.clear()
             continue
         if cand is None:
             k = _stuck_loop(front, cfg)
             if len(front.loops[k]) <= cfg.quadrangulate_below and _quadrangulate(
                 front, k, cfg.tolerances, keys, stats
             ):
+                dead.clear()
                 continue
         if cand is None and stats.absorbs < cfg.max_absorbs:
             grown = closures.absorb_around_smallest_loop(front, keys)
@@ -267,9 +285,11 @@ def extract_all(front: Front, policy: Policy, cfg: MesherConfig) -> MeshingStats
                 stats.absorbs += 1
                 bans.clear()
                 search_until = stats.steps + 3 * grown
+                dead.clear()
                 continue
         stuck = None if cand is not None else _stuck_loop(front, cfg)
         if stuck is not None and _quadrangulate(front, stuck, cfg.tolerances, keys, stats):
+            dead.clear()
             continue
         if cand is None:
             if stats.backtracks >= cfg.max_backtracks or not front.can_undo():
@@ -285,13 +305,31 @@ def extract_all(front: Front, policy: Policy, cfg: MesherConfig) -> MeshingStats
                 del bans[deeper]
             bans.setdefault(level, set()).add(last)
             depth = min(2 * depth, 32)
+            if dead is not None:
+                dead.clear()
             continue
         stats.rule_counts[int(cand.rule)] += 1
         keys.append(cand)
         rules.apply(front, cand)
+        if dead is not None:
+            dead.touch(cand.quad)
         if len(front.elements) > max(bans, default=-1):
             depth = 1
     return stats
+
+
+def expected_quads(front: Front) -> int:
+    """About how many quads fill the front's region: its area over the squared median length
+    of its edges, and at least half its vertices (the work bounds of :func:`extract_all` grow
+    with it, not with the boundary alone: a domain refined f times has f times the boundary
+    and f**2 times the quads)."""
+    lengths = np.concatenate(
+        [np.linalg.norm(np.roll(lp.pts, -1, axis=0) - lp.pts, axis=1) for lp in front.loops]
+    )
+    h = float(np.median(lengths)) if len(lengths) else 0.0
+    area = front.area()
+    by_area = int(area / (h * h)) if h > 0.0 else 0
+    return max(by_area, front.n_front_vertices() // 2)
 
 
 def _stuck_loop(front: Front, cfg: MesherConfig) -> int:
@@ -318,14 +356,14 @@ def _quadrangulate_all(front: Front, tol: Tolerances, keys: list, stats: Meshing
     return True
 
 
-def _plain_step(front: Front, policy, cfg: MesherConfig, stats: MeshingStats):
+def _plain_step(front: Front, policy, cfg: MesherConfig, stats: MeshingStats, sizes):
     """The paper's mesher: the policy's rules with its point, vertex by vertex by angle."""
     order = sorted(
         (float(a), k, i) for k, lp in enumerate(front.loops) for i, a in enumerate(lp.angles)
     )
     for n, (_, k, i) in enumerate(order):
         v = (k, i)
-        s, frame = state.observe(front, v)
+        s, frame = _observe(front, v, cfg, sizes)
         ranking, point = policy.rule_ranking(s)
         for r, rule in enumerate(ranking):
             p = frame.to_global(point) if rule in (Rule.ADD_VERTEX, Rule.ADD_TWO) else None
@@ -340,16 +378,25 @@ def _plain_step(front: Front, policy, cfg: MesherConfig, stats: MeshingStats):
     return None
 
 
-def _step(front, policy, cfg, offsets, stats, banned) -> Candidate | None:
-    """Step 1 of the fallback order, then step 2 without relaxing (module docstring)."""
+def _step(front, policy, cfg, offsets, stats, banned, sizes, dead) -> Candidate | None:
+    """Step 1 of the fallback order, then step 2 without relaxing (module docstring); the
+    vertices in ``dead`` (:class:`~freemesh.extraction.dead_ends.DeadEnds`) are passed over."""
     tried: set[Vertex] = set()
     target = None
     if cfg.smallest_loop_first:
         # What a split leaves behind is finished while the cuts that made it are recent.
         target = min(range(len(front.loops)), key=lambda k: (len(front.loops[k]), k))
-    for v in front.lowest_vertices(cfg.vertices_per_step, loop=target):
+    dead = dead if not banned else None
+    extra = len(dead) if dead is not None else 0
+    for v in front.lowest_vertices(cfg.vertices_per_step + extra, loop=target):
+        if dead is not None and dead.is_dead(front, v, False):
+            continue
+        if len(tried) == cfg.vertices_per_step:
+            break
         tried.add(v)
-        cand, first = _at_vertex(front, v, policy, cfg, offsets, cfg.quality_floor, banned, stats)
+        cand, first = _at_vertex(
+            front, v, policy, cfg, offsets, cfg.quality_floor, banned, stats, sizes, dead
+        )
         if cand is not None:
             if first:
                 stats.first_choice += 1
@@ -357,32 +404,51 @@ def _step(front, policy, cfg, offsets, stats, banned) -> Candidate | None:
                 stats.fallbacks += 1
             return cand
     stats.fallbacks += 1
-    return _search(front, policy, cfg, offsets, 0.0, tried, banned, stats)
+    return _search(front, policy, cfg, offsets, 0.0, tried, banned, stats, sizes, dead)
 
 
-def _search(front, policy, cfg, offsets, floor, skip, banned, stats) -> Candidate | None:
-    """Every front vertex in order of angle, with the given quality floor."""
-    order = []
-    for k, lp in enumerate(front.loops):
-        order.extend((float(a), k, i) for i, a in enumerate(lp.angles))
-    order.sort()
-    if cfg.smallest_loop_first:
-        order.sort(key=lambda t: (len(front.loops[t[1]]), t[0]))
+def _search(
+    front, policy, cfg, offsets, floor, skip, banned, stats, sizes, dead=None
+) -> Candidate | None:
+    """Up to ``cfg.search_vertices`` front vertices in order of angle (smallest loop first if
+    so configured), with the given quality floor; those in ``skip`` or ``dead`` passed over."""
+    dead = dead if not banned else None
+    wanted = cfg.search_vertices + len(skip) + (len(dead) if dead is not None else 0)
     tried = 0
-    for _, k, i in order:
-        if skip and (k, i) in skip:
+    for v in _search_order(front, wanted, cfg.smallest_loop_first):
+        if v in skip or (dead is not None and dead.is_dead(front, v, floor <= 0.0)):
             continue
         if stats.checks > stats.budget or tried >= cfg.search_vertices:
             return None
         tried += 1
-        cand, _ = _at_vertex(front, (k, i), policy, cfg, offsets, floor, banned, stats)
+        cand, _ = _at_vertex(front, v, policy, cfg, offsets, floor, banned, stats, sizes, dead)
         if cand is not None:
             return cand
     return None
 
 
+def _search_order(front: Front, n: int, smallest_loop_first: bool) -> list[Vertex]:
+    """The first ``n`` vertices by (angle, loop, position), or by (loop length, angle, loop,
+    position) with ``smallest_loop_first``."""
+    if not smallest_loop_first:
+        return front.lowest_vertices(n)
+    by_length: dict[int, list[int]] = {}
+    for k, lp in enumerate(front.loops):
+        by_length.setdefault(len(lp), []).append(k)
+    out: list[Vertex] = []
+    for length in sorted(by_length):
+        group = []
+        for k in by_length[length]:
+            lowest = front.lowest_vertices(n - len(out), loop=k)
+            group.extend((float(front.loops[k].angles[i]), k, i) for _, i in lowest)
+        out.extend((k, i) for _, k, i in sorted(group)[: n - len(out)])
+        if len(out) >= n:
+            break
+    return out
+
+
 def _at_vertex(
-    front, v, policy, cfg, offsets, floor, banned, stats
+    front, v, policy, cfg, offsets, floor, banned, stats, sizes, dead=None
 ) -> tuple[Candidate | None, bool]:
     """The first acceptable candidate at ``v`` in the fixed order; and whether it was the first.
 
@@ -391,7 +457,7 @@ def _at_vertex(
     fronts meet, then rings of points around the prediction (compiled:
     :func:`freemesh.extraction.candidate_kernels.vertex_candidates`).
     """
-    s, frame = state.observe(front, v)
+    s, frame = _observe(front, v, cfg, sizes)
     order, point = _rule_order(policy, s)
     # With a quality floor (the first pass) only the policy's own proposals and the connections
     # are tried: the wider rings are for when nothing else will do.
@@ -430,7 +496,19 @@ def _at_vertex(
             return cand, c == 0
         if r >= floor and r > best_r:
             best, best_r = cand, r
+    if best is None and dead is not None:
+        dead.mark(front, v, floor <= 0.0, frame.scale, point)
     return best, False
+
+
+def _observe(front: Front, v: Vertex, cfg: MesherConfig, sizes: SizeField | None):
+    """``S_t`` at ``v`` and the frame the policy's point is read in: eq. 13's, its unit pulled
+    towards the size field by ``cfg.size_pull``."""
+    s, frame = state.observe(front, v)
+    if sizes is None or cfg.size_pull == 0.0:
+        return s, frame
+    h = sizes(frame.origin[0], frame.origin[1])
+    return s, replace(frame, scale=frame.scale ** (1.0 - cfg.size_pull) * h**cfg.size_pull)
 
 
 def _rule_order(policy, state_: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -155,7 +155,7 @@ class _Closer:
         self.count = mark[0]
         del self.quads[mark[1] :]
 
-    def memo(self, kind: str, P: np.ndarray, make: Callable):
+    def memo(self, kind: object, P: np.ndarray, make: Callable):
         """``make()`` for the loop ``P``: pure geometry, kept for later visits and restarts."""
         key = (kind, P.tobytes())
         return self.cache[key] if key in self.cache else self.cache.setdefault(key, make())
@@ -213,7 +213,7 @@ class _Closer:
     def moves(self, P: np.ndarray, theta: np.ndarray) -> list[tuple]:
         """``(rank, move)`` of chords and cuts, best first, a cut at least every other place:
         the ranks do not compare well, and a loop chords do not close often needs a cut."""
-        chords = list(self.memo("c", P, lambda: self.chords(P, theta)))
+        chords = list(self.memo(("c", self.floor), P, lambda: self.chords(P, theta)))
         cuts = list(self.memo("x", P, lambda: self.corner_cuts(P, theta)))
         if self.rng is not None:
             chords = [(s + self.rng.normal(), mv) for s, mv in chords]

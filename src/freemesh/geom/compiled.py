@@ -25,6 +25,7 @@ KERNEL_FILES = (
     "geom/compiled.py",
     "geom/planar.py",
     "geom/quality.py",
+    "geom/sizefield.py",
     "extraction/fan.py",
     "extraction/kernels.py",
     "extraction/validity_kernels.py",
