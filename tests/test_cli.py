@@ -198,8 +198,8 @@ def test_mesh_writes_an_all_quad_mesh_with_timing(tmp_path, capsys, small_policy
 
 
 def test_mesh_cleans_up_unless_told_not_to(tmp_path, capsys):
-    dom = tmp_path / "bracket.json"
-    dom.write_text((Path(__file__).resolve().parents[1] / "domains" / "bracket.json").read_text())
+    dom = tmp_path / "uneven.json"
+    dom.write_text((Path(__file__).resolve().parents[1] / "domains" / "uneven.json").read_text())
     meta = {}
     for flag in ([], ["--no-cleanup"]):
         out = tmp_path / f"m{len(flag)}.json"
