@@ -124,23 +124,25 @@ def star_closure(front: Front, tol: Tolerances, keys: list) -> bool:
         grid = lo + (hi - lo) * np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
         centres = np.vstack([pts.mean(axis=0), grid])
         best, best_q = None, STAR_MIN_QUALITY
+        m, half = len(centres), n // 2
         for offset in (0, 1):
-            idx = [(offset + 2 * t + j) % n for t in range(n // 2) for j in range(3)]
-            tri = pts[idx].reshape(n // 2, 3, 2)
-            for c in centres:
-                quads = np.concatenate([tri, np.broadcast_to(c, (n // 2, 1, 2))], axis=1)
-                areas = 0.5 * np.einsum(
-                    "ij,ij->i",
-                    quads[:, 0] - quads[:, 2],
-                    (quads[:, 1] - quads[:, 3]) @ [[0, -1], [1, 0]],
-                )
-                if not np.all(areas > 0) or abs(areas.sum() - area) > 1e-9 * abs(area):
-                    continue
-                if not planar.convex_mask(quads, tol.min_corner_sine).all():
-                    continue
-                worst = float(element_quality(quads).min())
-                if worst > best_q:
-                    best, best_q = (offset, c), worst
+            idx = [(offset + 2 * t + j) % n for t in range(half) for j in range(3)]
+            tri = np.broadcast_to(pts[idx].reshape(1, half, 3, 2), (m, half, 3, 2))
+            # Every centre at once: (centres, quads of the star, corners, xy).
+            quads = np.concatenate(
+                [tri, np.broadcast_to(centres[:, None, None, :], (m, half, 1, 2))], axis=2
+            )
+            d02, d13 = quads[..., 0, :] - quads[..., 2, :], quads[..., 1, :] - quads[..., 3, :]
+            areas = 0.5 * planar.cross2(d02, d13)
+            ok = np.all(areas > 0, axis=1) & (np.abs(areas.sum(axis=1) - area) <= 1e-9 * abs(area))
+            ok &= planar.convex_mask(quads, tol.min_corner_sine).all(axis=1)
+            if not ok.any():
+                continue
+            worst = np.full(m, -np.inf)
+            worst[ok] = element_quality(quads[ok].reshape(-1, 4, 2)).reshape(-1, half).min(axis=1)
+            j = int(np.argmax(worst))  # the first of the best, as the loop over centres gave
+            if worst[j] > best_q:
+                best, best_q = (offset, centres[j]), float(worst[j])
         if best is None:
             continue
         offset, c = best

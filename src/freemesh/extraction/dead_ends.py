@@ -10,9 +10,12 @@ connections within two local sizes) and the front they are checked against. So a
 dead stays dead until a cut lands within that reach, or until anything else reshapes the front
 (undo, closures, absorbs, quadrangulation: :meth:`DeadEnds.clear`).
 
-A vertex is named by its node and its two neighbours' (a node a cut line visits twice is two
-vertices). Two kinds are kept apart: dead under the first pass's quality floor, and dead even
-to the full search, which tries more candidates with no floor.
+A vertex is named by its node (a node a cut line visits twice is dead or alive at both
+visits: the later cut that revives one is as near the other). Two kinds are kept apart: dead
+under the first pass's quality floor, and dead even to the full search, which tries more
+candidates with no floor. Both are kept as a flag per node id, which
+:meth:`freemesh.extraction.front.Front.lowest_vertices` takes as its ``skip``, so passing over
+them costs nothing per step however many there are.
 """
 
 from __future__ import annotations
@@ -31,31 +34,28 @@ class DeadEnds:
     """The dead vertices of one meshing pass, with the centre and radius of their reach."""
 
     def __init__(self) -> None:
-        self._dead: dict[tuple[bool, int, int, int], tuple[float, float, float]] = {}
-
-    @staticmethod
-    def _key(front: Front, v: Vertex, full: bool) -> tuple[bool, int, int, int]:
-        lp = front.loops[v[0]]
-        n, i = len(lp), v[1]
-        return (full, int(lp.ids[(i - 1) % n]), int(lp.ids[i]), int(lp.ids[(i + 1) % n]))
+        #: Per node id: dead to the first pass (``floor``) / to the full search too (``full``).
+        self.floor = np.zeros(256, dtype=bool)
+        self.full = np.zeros(256, dtype=bool)
+        # One row per dead node: node id, x, y, reach.
+        self._nodes = np.empty(0, dtype=np.int64)
+        self._where = np.empty((0, 3))
 
     def __len__(self) -> int:
-        return len(self._dead)
+        return len(self._nodes)
 
-    def is_dead(self, front: Front, v: Vertex, full: bool) -> bool:
-        """Whether ``v`` was found dead to this pass (a vertex dead to the full search is dead
-        to the first pass too)."""
-        if not self._dead:
-            return False
-        return self._key(front, v, True) in self._dead or (
-            not full and self._key(front, v, False) in self._dead
-        )
+    def skip(self, full: bool) -> np.ndarray | None:
+        """The flags a pass should pass over (None when nothing is dead)."""
+        if not len(self._nodes):
+            return None
+        return self.full if full else self.floor
 
     def mark(self, front: Front, v: Vertex, full: bool, unit: float, point: np.ndarray) -> None:
         """Remember ``v`` as dead; ``unit`` and ``point`` are the local unit and the policy's
         local point of its candidates."""
         lp = front.loops[v[0]]
         n, i = len(lp), v[1]
+        node = int(lp.ids[i])
         p0 = lp.pts[i]
         edges = [
             math.dist(lp.pts[(i + a) % n], lp.pts[(i + a + 1) % n]) for a in (-2, -1, 0, 1)
@@ -67,19 +67,34 @@ class DeadEnds:
             unit * (math.hypot(point[0], point[1]) + 0.6),
             2.0 * unit,
         )
-        self._dead[self._key(front, v, full)] = (float(p0[0]), float(p0[1]), REACH_MARGIN * reach)
+        if node >= len(self.floor):
+            size = max(2 * len(self.floor), node + 1)
+            self.floor = np.concatenate([self.floor, np.zeros(size - len(self.floor), bool)])
+            self.full = np.concatenate([self.full, np.zeros(size - len(self.full), bool)])
+        self.floor[node] = True
+        self.full[node] |= full
+        self._nodes = np.append(self._nodes, node)
+        row = [[float(p0[0]), float(p0[1]), REACH_MARGIN * reach]]
+        self._where = np.concatenate([self._where, row])
 
     def touch(self, quad: np.ndarray) -> None:
         """A cut made ``quad``: every vertex it may have changed is alive again."""
-        if not self._dead:
+        if not len(self._nodes):
             return
-        lo_x, lo_y = float(quad[:, 0].min()), float(quad[:, 1].min())
-        hi_x, hi_y = float(quad[:, 0].max()), float(quad[:, 1].max())
-        for key, (x, y, r) in list(self._dead.items()):
-            dx = max(lo_x - x, 0.0, x - hi_x)
-            dy = max(lo_y - y, 0.0, y - hi_y)
-            if dx * dx + dy * dy <= r * r:
-                del self._dead[key]
+        lo, hi = quad.min(axis=0), quad.max(axis=0)
+        x, y, r = self._where[:, 0], self._where[:, 1], self._where[:, 2]
+        dx = np.maximum(np.maximum(lo[0] - x, x - hi[0]), 0.0)
+        dy = np.maximum(np.maximum(lo[1] - y, y - hi[1]), 0.0)
+        near = dx * dx + dy * dy <= r * r
+        if near.any():
+            gone = self._nodes[near]
+            self.floor[gone] = False
+            self.full[gone] = False
+            keep = ~np.isin(self._nodes, gone)
+            self._nodes, self._where = self._nodes[keep], self._where[keep]
 
     def clear(self) -> None:
-        self._dead.clear()
+        self.floor[:] = False
+        self.full[:] = False
+        self._nodes = self._nodes[:0]
+        self._where = self._where[:0]

@@ -30,6 +30,21 @@ Vertex = tuple[int, int]  # (loop index, position in loop)
 UNDO_DEPTH = 64
 
 
+def _finite(angles: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """``idx`` without the skipped vertices (their angle set to infinity)."""
+    return idx[np.isfinite(angles[idx])] if len(idx) else idx
+
+
+def _flags(skip: np.ndarray, ids: np.ndarray) -> np.ndarray:
+    """``skip[ids]`` with ids beyond the flags' length unflagged."""
+    if len(ids) and ids.max() < len(skip):
+        return skip[ids]
+    out = np.zeros(len(ids), dtype=bool)
+    inside = ids < len(skip)
+    out[inside] = skip[ids[inside]]
+    return out
+
+
 class Loop:
     """One closed loop of node ids with its points, and its angles computed when first asked.
 
@@ -182,21 +197,32 @@ class Front:
             raise ValueError("no front vertex left to choose from")
         return best
 
-    def lowest_vertices(self, k: int, loop: int | None = None) -> list[Vertex]:
+    def lowest_vertices(
+        self, k: int, loop: int | None = None, skip: np.ndarray | None = None
+    ) -> list[Vertex]:
         """The ``k`` vertices of least interior angle, in the order :meth:`reference_vertex`
         would give them one by one (ties to the lower loop, then position); ``loop`` restricts
-        them to one loop."""
+        them to one loop; ``skip`` (a flag per node id) passes over the vertices at its nodes."""
         if loop is None and len(self.loops) == 1:
             loop = 0
         if loop is not None:
-            return [(loop, i) for i in kernels.lowest(self.loops[loop].angles, k).tolist()]
-        angles = [lp.angles for lp in self.loops]
-        starts = np.cumsum([0] + [len(a) for a in angles])
-        out = []
-        for idx in kernels.lowest(np.concatenate(angles), k).tolist():
-            j = int(np.searchsorted(starts, idx, side="right")) - 1
-            out.append((j, idx - int(starts[j])))
-        return out
+            angles = self._skipped(self.loops[loop], skip)
+            return [(loop, i) for i in _finite(angles, kernels.lowest(angles, k)).tolist()]
+        angles = np.concatenate([lp.angles for lp in self.loops])
+        if skip is not None:
+            flags = _flags(skip, np.concatenate([lp.ids for lp in self.loops]))
+            angles[flags] = np.inf
+        starts = np.cumsum([0] + [len(lp) for lp in self.loops])
+        idx = _finite(angles, kernels.lowest(angles, k))
+        js = np.searchsorted(starts, idx, side="right") - 1
+        return list(zip(js.tolist(), (idx - starts[js]).tolist(), strict=True))
+
+    @staticmethod
+    def _skipped(lp: Loop, skip: np.ndarray | None) -> np.ndarray:
+        if skip is None:
+            return lp.angles
+        flags = _flags(skip, lp.ids)
+        return np.where(flags, np.inf, lp.angles) if flags.any() else lp.angles
 
     def angle(self, v: Vertex) -> float:
         return float(self.loops[v[0]].angles[v[1]])

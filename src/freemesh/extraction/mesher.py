@@ -387,12 +387,8 @@ def _step(front, policy, cfg, offsets, stats, banned, sizes, dead) -> Candidate 
         # What a split leaves behind is finished while the cuts that made it are recent.
         target = min(range(len(front.loops)), key=lambda k: (len(front.loops[k]), k))
     dead = dead if not banned else None
-    extra = len(dead) if dead is not None else 0
-    for v in front.lowest_vertices(cfg.vertices_per_step + extra, loop=target):
-        if dead is not None and dead.is_dead(front, v, False):
-            continue
-        if len(tried) == cfg.vertices_per_step:
-            break
+    skip = dead.skip(False) if dead is not None else None
+    for v in front.lowest_vertices(cfg.vertices_per_step, loop=target, skip=skip):
         tried.add(v)
         cand, first = _at_vertex(
             front, v, policy, cfg, offsets, cfg.quality_floor, banned, stats, sizes, dead
@@ -413,10 +409,10 @@ def _search(
     """Up to ``cfg.search_vertices`` front vertices in order of angle (smallest loop first if
     so configured), with the given quality floor; those in ``skip`` or ``dead`` passed over."""
     dead = dead if not banned else None
-    wanted = cfg.search_vertices + len(skip) + (len(dead) if dead is not None else 0)
+    flags = dead.skip(floor <= 0.0) if dead is not None else None
     tried = 0
-    for v in _search_order(front, wanted, cfg.smallest_loop_first):
-        if v in skip or (dead is not None and dead.is_dead(front, v, floor <= 0.0)):
+    for v in _search_order(front, cfg.search_vertices + len(skip), cfg.smallest_loop_first, flags):
+        if v in skip:
             continue
         if stats.checks > stats.budget or tried >= cfg.search_vertices:
             return None
@@ -427,11 +423,13 @@ def _search(
     return None
 
 
-def _search_order(front: Front, n: int, smallest_loop_first: bool) -> list[Vertex]:
+def _search_order(
+    front: Front, n: int, smallest_loop_first: bool, skip: np.ndarray | None
+) -> list[Vertex]:
     """The first ``n`` vertices by (angle, loop, position), or by (loop length, angle, loop,
-    position) with ``smallest_loop_first``."""
+    position) with ``smallest_loop_first``; those at nodes flagged in ``skip`` passed over."""
     if not smallest_loop_first:
-        return front.lowest_vertices(n)
+        return front.lowest_vertices(n, skip=skip)
     by_length: dict[int, list[int]] = {}
     for k, lp in enumerate(front.loops):
         by_length.setdefault(len(lp), []).append(k)
@@ -439,7 +437,7 @@ def _search_order(front: Front, n: int, smallest_loop_first: bool) -> list[Verte
     for length in sorted(by_length):
         group = []
         for k in by_length[length]:
-            lowest = front.lowest_vertices(n - len(out), loop=k)
+            lowest = front.lowest_vertices(n - len(out), loop=k, skip=skip)
             group.extend((float(front.loops[k].angles[i]), k, i) for _, i in lowest)
         out.extend((k, i) for _, k, i in sorted(group)[: n - len(out)])
         if len(out) >= n:
