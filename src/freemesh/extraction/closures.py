@@ -71,6 +71,17 @@ def absorb_around_smallest_loop(front: Front, keys: list) -> int:
     with the loop and can be absorbed cleanly (see :meth:`Front.absorb`) are taken.
     """
     k = min(range(len(front.loops)), key=lambda k: (len(front.loops[k]), k))
+    return absorb_around_loop(front, keys, k)
+
+
+def grown_loop(front: Front, members: set[int]) -> int:
+    """The loop holding most of the nodes ``members`` (where a loop went when it grew)."""
+    return max(range(len(front.loops)), key=lambda j: len(members.intersection(front.loops[j].ids)))
+
+
+def absorb_around_loop(front: Front, keys: list, k: int) -> int:
+    """Give the quads along loop ``k`` back to it (as :func:`absorb_around_smallest_loop`);
+    returns the grown loop's size (0: none)."""
     ids = front.loops[k].ids.tolist()
     members = set(ids)
     n = len(ids)

@@ -288,7 +288,7 @@ def extract_all(
                 dead.clear()
                 continue
         stuck = None if cand is not None else _stuck_loop(front, cfg)
-        if stuck is not None and _quadrangulate(front, stuck, cfg.tolerances, keys, stats):
+        if stuck is not None and _quadrangulate_grown(front, stuck, cfg.tolerances, keys, stats):
             dead.clear()
             continue
         if cand is None:
@@ -347,11 +347,29 @@ def _quadrangulate(front: Front, k: int, tol: Tolerances, keys: list, stats: Mes
     return made > 0
 
 
+def _quadrangulate_grown(
+    front: Front, k: int, tol: Tolerances, keys: list, stats: MeshingStats, tries: int = 3
+) -> bool:
+    """Quadrangulate loop ``k``; if it cannot be, give the quads round it back (up to ``tries``
+    times) and quadrangulate the grown loop, which has other corners."""
+    if _quadrangulate(front, k, tol, keys, stats):
+        return True
+    for _ in range(tries):
+        members = set(front.loops[k].ids.tolist())
+        if not closures.absorb_around_loop(front, keys, k):
+            return False
+        stats.absorbs += 1
+        k = closures.grown_loop(front, members)
+        if _quadrangulate(front, k, tol, keys, stats):
+            return True
+    return False
+
+
 def _quadrangulate_all(front: Front, tol: Tolerances, keys: list, stats: MeshingStats) -> bool:
     """Quadrangulate every loop, smallest first; False if one cannot be (it stays)."""
     while front.loops:
         k = min(range(len(front.loops)), key=lambda k: (len(front.loops[k]), k))
-        if not _quadrangulate(front, k, tol, keys, stats):
+        if not _quadrangulate_grown(front, k, tol, keys, stats):
             return False
     return True
 
