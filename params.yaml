@@ -115,6 +115,7 @@ mesher:
   max_steps_extra: 1000
   choose: first
   checks_per_quad: 60
+  checks_extra: 20000
   small_loop_budget: 20000
   max_absorbs: 40
   max_backtracks: 40

@@ -22,6 +22,9 @@ contained. The outcome is one of
 * ``timeout`` — killed after ``--timeout`` seconds;
 * ``crash``   — any other exception (its type, text and where), or the worker died.
 
+A worker meshes one small rectangle before its first polygon, so that the process's start-up
+(imports, the compiled kernels loaded from their cache) is not counted in a polygon's time.
+
 Printed: counts per kind and outcome, the 10 slowest meshes per 1,000 quads, and issue 8's
 targets checked. Written to ``--out`` (default ``stress-out``): ``polygons.csv``, one row per
 polygon (kind, seed, points, holes, outcome, seconds, quads, seconds per 1,000 quads, rung,
@@ -140,10 +143,15 @@ def mesh_one(data: dict[str, Any], policy) -> dict[str, Any]:
 
 def _serve(conn: Connection) -> None:
     """A worker: mesh the domains it is sent, one at a time, until it is sent None."""
+    from freemesh.extraction.attempts import mesh_until_done
     from freemesh.extraction.policy import load_shipped_policy
+    from freemesh.io.domain_files import parse_domain
 
     policy = load_shipped_policy()
-    conn.send("ready")  # so that start-up is not counted in the first polygon's time
+    # Start-up (imports, loading the compiled kernels from their cache: about 0.5 s) is a cost
+    # per process, not per polygon: one small mesh first, so that it is not counted.
+    mesh_until_done(parse_domain([[0, 0], [4, 0], [4, 2], [0, 2]]), policy)
+    conn.send("ready")
     while True:
         task = conn.recv()
         if task is None:

@@ -247,7 +247,8 @@ def test_quad_kernels_are_the_numpy_formulas():
 
 
 def _reference_smooth(nodes, quads, fixed, method, iterations, relax=0.8, min_sine=0.02):
-    """The vectorised numpy smoothing the compiled one replaced, as it was."""
+    """The vectorised numpy smoothing the compiled one replaced, as it was, with the later
+    guard: a quad already below the sine floor may not stop being strictly convex."""
     x = np.array(nodes, dtype=np.float64)
     n = len(x)
     edges, _ = mesh_edges(quads)
@@ -276,8 +277,10 @@ def _reference_smooth(nodes, quads, fixed, method, iterations, relax=0.8, min_si
             keep = used[worst_new < worst_old - 1e-12]
             trial[keep] = x[keep]
         was_ok = convex_mask(x[quads], min_sine)
+        was_convex = convex_mask(x[quads], 0.0)
         for _ in range(8):
-            bad = ~convex_mask(trial[quads], min_sine) & was_ok
+            below = ~convex_mask(trial[quads], min_sine)
+            bad = below & (was_ok | (was_convex & ~convex_mask(trial[quads], 0.0)))
             if not bad.any():
                 break
             back = np.unique(quads[bad].ravel())
@@ -324,6 +327,8 @@ def test_compiled_smoothing_gives_the_former_positions(name):
                 np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
             was = convex_mask(mesh.nodes[mesh.quads], min_sine)
             assert convex_mask(got[mesh.quads], min_sine)[was].all()
+            was = convex_mask(mesh.nodes[mesh.quads], 0.0)
+            assert convex_mask(got[mesh.quads], 0.0)[was].all()
             np.testing.assert_array_equal(got[fix], mesh.nodes[fix])
     assert put_back
 

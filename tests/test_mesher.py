@@ -147,3 +147,22 @@ def test_random_domains_finish_on_the_first_pass(kind, seed):
     domain = parse_domain(random_domain(kind, seed))
     mesh = mesh_domain(domain, load_shipped_policy(), MesherConfig())
     check_mesh(mesh, domain)
+
+
+@pytest.mark.parametrize(
+    "kind, seed, why",
+    [
+        ("spikes", 189, "a 1.3 degree spike, sharper than the quads' least corner (2 degrees)"),
+        ("star", 138, "a quad below the sine floor that plain smoothing used to turn inside out"),
+    ],
+)
+def test_stress_polygons_that_once_failed_are_meshed_validly(kind, seed, why):
+    from freemesh.extraction.attempts import mesh_until_done
+    from freemesh.extraction.policy import load_shipped_policy
+    from freemesh.geom.generate import random_domain
+
+    domain = parse_domain(random_domain(kind, seed))
+    mesh = mesh_until_done(domain, load_shipped_policy(), MesherConfig())
+    check_mesh(mesh, domain)
+    assert mesh_quality(mesh)["non_convex_quads"] == 0, why
+    assert mesh.meta["attempt"] == 1, why

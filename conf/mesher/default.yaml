@@ -29,10 +29,12 @@ steps_per_quad: 15
 max_steps_extra: 1000
 # "first": the first acceptable candidate in the fixed order; "best": the best by eq. 18.
 choose: first
-# Work bound: validity checks per expected quad (plus 100,000); when it is spent, every
-# loop left is quadrangulated. Spending much more on search leaves loops too misshapen to
-# close well (measured on D4 refined x8).
+# Work bound: validity checks per expected quad, plus ``checks_extra``; when it is spent,
+# every loop left is quadrangulated. Spending much more on search leaves loops too
+# misshapen to close well (measured on D4 refined x8), and on a small domain whose search
+# goes astray (a star of sharp spikes) the fixed part is most of the time.
 checks_per_quad: 60
+checks_extra: 20000
 # Validity checks a depth-first search may spend on closing one small stuck loop.
 small_loop_budget: 20000
 # When stuck: times the quads around the smallest loop may be given back and remeshed ...

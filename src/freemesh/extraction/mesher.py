@@ -55,6 +55,7 @@ from freemesh.extraction.front import Front, Vertex
 from freemesh.extraction.policy import Policy
 from freemesh.extraction.rules import Candidate, Rule, Tolerances
 from freemesh.extraction.smoothing import smooth
+from freemesh.geom import planar
 from freemesh.geom.domain import Domain
 from freemesh.geom.mesh import Mesh
 from freemesh.geom.sizefield import SizeField
@@ -102,10 +103,12 @@ class MesherConfig:
     max_steps_extra: int = 1000
     #: "first": the first acceptable candidate in the fixed order; "best": the best by eq. 18.
     choose: Literal["first", "best"] = "first"
-    #: Work bound: validity checks per expected quad (plus 100,000); when it is spent, every
-    #: loop left is quadrangulated. Spending much more on search leaves loops too misshapen to
-    #: close well (measured on D4 refined x8).
+    #: Work bound: validity checks per expected quad, plus ``checks_extra``; when it is spent,
+    #: every loop left is quadrangulated. Spending much more on search leaves loops too
+    #: misshapen to close well (measured on D4 refined x8), and on a small domain whose search
+    #: goes astray (a star of sharp spikes) the fixed part is most of the time.
     checks_per_quad: int = 60
+    checks_extra: int = 20_000
     #: Validity checks a depth-first search may spend on closing one small stuck loop.
     small_loop_budget: int = 20000
     #: When stuck: times the quads around the smallest loop may be given back and remeshed ...
@@ -162,6 +165,11 @@ def mesh_domain(
         # No quad smaller than a tenth of the shortest boundary segment, squared.
         floor = (0.1 * float(domain.segment_lengths().min())) ** 2
         cfg = replace(cfg, tolerances=replace(cfg.tolerances, min_area=floor))
+    sharpest = math.degrees(min(float(planar.interior_angles(r).min()) for r in domain.rings))
+    if 0.5 * sharpest < cfg.tolerances.min_corner_deg:
+        # A boundary corner sharper than twice the quads' least corner is still some quad's
+        # corner (or is split between quads): the tolerance gives way there, not the domain.
+        cfg = replace(cfg, tolerances=replace(cfg.tolerances, min_corner_deg=0.5 * sharpest))
     t0 = time.perf_counter()
     front = Front.from_domain(domain)
     meta = {"method": "freemesh", "domain": domain.name, "seed": seed}
@@ -228,12 +236,15 @@ def extract_all(
     """
     stats = MeshingStats()
     expected = expected_quads(front)
-    stats.budget = cfg.checks_per_quad * expected + 100_000
+    stats.budget = cfg.checks_per_quad * expected + cfg.checks_extra
     offsets = _ring_offsets(cfg.rings, cfg.ring_points)
     max_steps = cfg.steps_per_quad * expected + cfg.max_steps_extra
     plain = cfg.fallback == "plain"
     relaxed = replace(
-        cfg.tolerances, min_gap=cfg.tolerances.min_gap / 3, min_corner_deg=0.5, min_junction_deg=5.0
+        cfg.tolerances,
+        min_gap=cfg.tolerances.min_gap / 3,
+        min_corner_deg=min(0.5, cfg.tolerances.min_corner_deg),
+        min_junction_deg=5.0,
     )
     # Per element, what made it: a candidate (its key is computed only if it is banned, after
     # undo has brought the front back to the state it was proposed in) or a tuple key.

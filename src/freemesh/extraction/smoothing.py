@@ -6,8 +6,9 @@ the worst element quality around the node (a guarded "smart" Laplacian). Measure
 paper domains with a trained policy, plain Laplacian gave the better averages of all seven
 metrics (and is 3x faster); an isoparametric (parallelogram-completing) smoother lowered taper
 but spoiled the angles, and was dropped. Both move all free nodes at once (Jacobi sweeps) a
-fixed number of times; after every sweep any quad that would stop being strictly convex has
-its nodes put back, so validity is kept by construction.
+fixed number of times; after every sweep any quad that would stop being strictly convex (its
+corners' sines above the floor, or above 0 for a quad already below the floor) has its nodes
+put back, so validity is kept by construction.
 
 The sweeps are compiled (numba, cached on disk by
 :func:`~freemesh.geom.compiled.kernel`): each sums a node's neighbours in the order
@@ -142,7 +143,11 @@ def _sweeps(
             for t in range(n_check):
                 i = check[t]
                 conv[i] = _convex(trial, quads[i], min_sine)
-                if ok[i] and not conv[i]:
+                # A quad already below the sine floor may not get worse than strictly convex.
+                worse = not conv[i] and (
+                    ok[i] or (_convex(x, quads[i], 0.0) and not _convex(trial, quads[i], 0.0))
+                )
+                if worse:
                     for k in range(4):
                         m = quads[i, k]
                         reset[n_reset] = m
