@@ -116,7 +116,7 @@ mesher:
   choose: first
   checks_per_quad: 60
   checks_extra: 20000
-  small_loop_budget: 20000
+  small_loop_budget: 4000
   max_absorbs: 40
   max_backtracks: 40
   search_vertices: 30

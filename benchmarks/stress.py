@@ -22,7 +22,8 @@ contained. The outcome is one of
 * ``timeout`` — killed after ``--timeout`` seconds;
 * ``crash``   — any other exception (its type, text and where), or the worker died.
 
-A worker meshes one small rectangle before its first polygon, so that the process's start-up
+A worker meshes a small rectangle twice (once out of work, so that it is quadrangulated)
+before its first polygon, so that the process's start-up
 (imports, the compiled kernels loaded from their cache) is not counted in a polygon's time.
 
 Printed: counts per kind and outcome, the 10 slowest meshes per 1,000 quads, and issue 8's
@@ -144,13 +145,20 @@ def mesh_one(data: dict[str, Any], policy) -> dict[str, Any]:
 def _serve(conn: Connection) -> None:
     """A worker: mesh the domains it is sent, one at a time, until it is sent None."""
     from freemesh.extraction.attempts import mesh_until_done
+    from freemesh.extraction.mesher import MesherConfig
     from freemesh.extraction.policy import load_shipped_policy
     from freemesh.io.domain_files import parse_domain
 
     policy = load_shipped_policy()
-    # Start-up (imports, loading the compiled kernels from their cache: about 0.5 s) is a cost
-    # per process, not per polygon: one small mesh first, so that it is not counted.
-    mesh_until_done(parse_domain([[0, 0], [4, 0], [4, 2], [0, 2]]), policy)
+    # Start-up (imports, loading the compiled kernels from their cache: about 1 s) is a cost
+    # per process, not per polygon: two small meshes first, so that it is not counted, the
+    # second out of work at once so that it loads the quadrangulation's kernels too.
+    warm = parse_domain(
+        [[x, 0] for x in range(6)] + [[6, y] for y in range(3)]
+        + [[6 - x, 3] for x in range(6)] + [[0, 3 - y] for y in range(3)]
+    )  # fmt: skip
+    mesh_until_done(warm, policy)
+    mesh_until_done(warm, policy, MesherConfig(steps_per_quad=0, max_steps_extra=0))
     conn.send("ready")
     while True:
         task = conn.recv()

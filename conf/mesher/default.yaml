@@ -35,8 +35,9 @@ choose: first
 # goes astray (a star of sharp spikes) the fixed part is most of the time.
 checks_per_quad: 60
 checks_extra: 20000
-# Validity checks a depth-first search may spend on closing one small stuck loop.
-small_loop_budget: 20000
+# Validity checks a depth-first search may spend on closing one small stuck loop (more
+# rarely finds a closing that quadrangulation would not, and costs about 0.3 s a loop).
+small_loop_budget: 4000
 # When stuck: times the quads around the smallest loop may be given back and remeshed ...
 max_absorbs: 40
 # ... and, after that, times the last cuts may be taken back.

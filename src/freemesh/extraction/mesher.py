@@ -109,8 +109,9 @@ class MesherConfig:
     #: goes astray (a star of sharp spikes) the fixed part is most of the time.
     checks_per_quad: int = 60
     checks_extra: int = 20_000
-    #: Validity checks a depth-first search may spend on closing one small stuck loop.
-    small_loop_budget: int = 20000
+    #: Validity checks a depth-first search may spend on closing one small stuck loop (more
+    #: rarely finds a closing that quadrangulation would not, and costs about 0.3 s a loop).
+    small_loop_budget: int = 4000
     #: When stuck: times the quads around the smallest loop may be given back and remeshed ...
     max_absorbs: int = 40
     #: ... and, after that, times the last cuts may be taken back.
