@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from shapes import L_SHAPE, grid_rectangle, square_with_hole
@@ -144,3 +146,38 @@ def test_absorb_gives_an_element_back_to_the_region():
     assert f.elements == [] and f.area() == pytest.approx(3.0)
     assert sorted(f.loops[0].ids.tolist()) == list(range(8))
     assert not f.can_undo()
+
+
+def test_joined_loops_and_spliced_angles_equal_a_fresh_computation(monkeypatch):
+    """Through a whole meshing (cuts, splits, closures, absorbs, undo), the loops joined end to
+    end and the angles a cut splices from the old loop equal those computed from scratch."""
+    from freemesh.extraction import kernels
+    from freemesh.extraction.mesher import MesherConfig, mesh_domain
+    from freemesh.extraction.policy import GeometricPolicy
+    from freemesh.io.domain_files import load_domain
+
+    seen = {"joined": 0, "angles": 0}
+    joined, cut = Front.joined, Front.cut
+
+    def checked_joined(self):
+        angles, ids, starts = joined(self)
+        assert np.array_equal(angles, np.concatenate([lp.angles for lp in self.loops]))
+        assert np.array_equal(ids, np.concatenate([lp.ids for lp in self.loops]))
+        assert np.array_equal(starts, np.cumsum([0] + [len(lp) for lp in self.loops]))
+        seen["joined"] += 1
+        return angles, ids, starts
+
+    def checked_cut(self, *args):
+        out = cut(self, *args)
+        for lp in self.loops:
+            if lp._angles is not None:
+                assert np.array_equal(lp._angles, kernels.loop_angles(lp.pts))
+                seen["angles"] += 1
+        return out
+
+    monkeypatch.setattr(Front, "joined", checked_joined)
+    monkeypatch.setattr(Front, "cut", checked_cut)
+    domains = Path(__file__).resolve().parents[1] / "domains"
+    for name in ("plate_hole", "bottleneck"):
+        mesh_domain(load_domain(domains / f"{name}.json"), GeometricPolicy(), MesherConfig())
+    assert seen["joined"] > 100 and seen["angles"] > 100

@@ -38,9 +38,11 @@ def small_loop_closure(front: Front, tol: Tolerances, banned) -> Candidate | Non
 
     A loop that does not close is remembered as such (loops are immutable), so a small loop
     left open costs its test once, not at every step."""
-    for k, lp in enumerate(front.loops):
+    lengths = np.diff(front.joined()[2])
+    for k in np.flatnonzero((lengths == 4) | (lengths == 6)).tolist():
+        lp = front.loops[k]
         n = len(lp)
-        if n not in (4, 6) or (not banned and lp.no_closure == tol):
+        if not banned and (lp.no_closure is tol or lp.no_closure == tol):
             continue
         if n == 4:
             cand = four_loop_closure(front, k, tol)

@@ -95,6 +95,10 @@ class Front:
     #: The last cuts, newest last, for :meth:`undo`: (loop index, old loop, loops made, nodes
     #: added). Bounded, because every entry holds a whole loop.
     history: deque = field(default_factory=lambda: deque(maxlen=UNDO_DEPTH))
+    #: Every loop's angles and ids end to end, and where each loop starts, as of the loops
+    #: in ``_joined_loops`` (:meth:`joined`).
+    _joined_loops: list = field(default_factory=list, repr=False, compare=False)
+    _joined: tuple = field(default=(), repr=False, compare=False)
 
     # ------------------------------------------------------------------ construction
 
@@ -208,14 +212,50 @@ class Front:
         if loop is not None:
             angles = self._skipped(self.loops[loop], skip)
             return [(loop, i) for i in _finite(angles, kernels.lowest(angles, k)).tolist()]
-        angles = np.concatenate([lp.angles for lp in self.loops])
+        angles, ids, starts = self.joined()
         if skip is not None:
-            flags = _flags(skip, np.concatenate([lp.ids for lp in self.loops]))
-            angles[flags] = np.inf
-        starts = np.cumsum([0] + [len(lp) for lp in self.loops])
+            flags = _flags(skip, ids)
+            if flags.any():
+                angles = np.where(flags, np.inf, angles)
         idx = _finite(angles, kernels.lowest(angles, k))
         js = np.searchsorted(starts, idx, side="right") - 1
         return list(zip(js.tolist(), (idx - starts[js]).tolist(), strict=True))
+
+    def joined(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every loop's angles and node ids end to end, and the loops' starts in them (one more
+        than there are loops). Loops are immutable, so from one call to the next only the run
+        of loops that are not the same objects is joined anew (a cut replaces one loop): the
+        cost is a copy, not a pass over every loop."""
+        old, new = self._joined_loops, self.loops
+        if not self._joined:
+            a, b = 0, 0
+        else:
+            a, limit = 0, min(len(old), len(new))
+            while a < limit and old[a] is new[a]:
+                a += 1
+            b, limit = 0, limit - a
+            while b < limit and old[-1 - b] is new[-1 - b]:
+                b += 1
+            if a == len(old) == len(new):
+                return self._joined
+        mid = new[a : len(new) - b]
+        if self._joined:
+            angles, ids, starts = self._joined
+            s0, s1 = int(starts[a]), int(starts[len(old) - b])
+            lengths = np.array([len(lp.ids) for lp in mid], dtype=np.int64)
+            shift = s0 + int(lengths.sum()) - s1
+            angles = np.concatenate([angles[:s0], *[lp.angles for lp in mid], angles[s1:]])
+            ids = np.concatenate([ids[:s0], *[lp.ids for lp in mid], ids[s1:]])
+            starts = np.concatenate(
+                [starts[: a + 1], s0 + np.cumsum(lengths), starts[len(old) - b + 1 :] + shift]
+            )
+        else:
+            angles = np.concatenate([lp.angles for lp in new]) if new else np.empty(0)
+            ids = np.concatenate([lp.ids for lp in new]) if new else np.empty(0, np.int64)
+            starts = np.cumsum([0] + [len(lp.ids) for lp in new]).astype(np.int64)
+        self._joined_loops = list(new)
+        self._joined = (angles, ids, starts)
+        return self._joined
 
     @staticmethod
     def _skipped(lp: Loop, skip: np.ndarray | None) -> np.ndarray:
@@ -269,8 +309,17 @@ class Front:
         existing = [isinstance(o, int | np.integer) for o in others]
         self.elements.append((*chain, *other_ids))
         new_loops = self.remaining_loops(v, chain_before, chain_after, other_ids, existing)
-        self.history.append((k, self.loops[k], len(new_loops), existing.count(False)))
-        self.loops[k : k + 1] = [Loop(ids, self._nodes) for ids in new_loops]
+        old = self.loops[k]
+        self.history.append((k, old, len(new_loops), existing.count(False)))
+        loops = [Loop(ids, self._nodes) for ids in new_loops]
+        if len(loops) == 1 and not any(existing) and old._angles is not None:
+            # No split: the loop is the old one from the chain's last vertex round to its first,
+            # then the new corners; only the ends of that run and the new corners turn anew.
+            first = (v[1] - chain_before + length - 1) % len(old)
+            loops[0]._angles = kernels.spliced_angles(
+                loops[0].pts, old._angles, first, len(old) - length + 2
+            )
+        self.loops[k : k + 1] = loops
         return len(self.elements) - 1
 
     def absorb(self, element: int) -> bool:

@@ -39,6 +39,27 @@ def loop_angles(pts: np.ndarray) -> np.ndarray:
 
 
 @kernel
+def spliced_angles(pts: np.ndarray, old_angles: np.ndarray, first: int, m: int) -> np.ndarray:
+    """:func:`loop_angles` of a loop that is the run of ``m`` vertices of an old loop from
+    position ``first`` on, followed by new vertices: inside the run the old angles are kept,
+    only its two ends and the new vertices are computed (a cut changes a loop only there)."""
+    n = len(pts)
+    n_old = len(old_angles)
+    out = np.empty(n)
+    for t in range(1, m - 1):
+        out[t] = old_angles[(first + t) % n_old]
+    for t in range(n):
+        if 0 < t < m - 1:
+            continue
+        j, h = (t + 1) % n, (t - 1) % n
+        nx, ny = pts[j, 0] - pts[t, 0], pts[j, 1] - pts[t, 1]
+        px, py = pts[h, 0] - pts[t, 0], pts[h, 1] - pts[t, 1]
+        ang = math.atan2(nx * py - ny * px, nx * px + ny * py)
+        out[t] = ang + TWO_PI if ang <= 0.0 else ang
+    return out
+
+
+@kernel
 def fan_points(pts: np.ndarray, i: int, width: float, radius: float, n: int) -> np.ndarray:
     """The fan points ``P_theta1..n`` at vertex ``i`` (:mod:`freemesh.extraction.fan`): vertices
     of the same loop other than ``P_l2 .. P_r2`` within ``radius * |P_0 P_r1|``."""
