@@ -38,8 +38,12 @@ def small_loop_closure(front: Front, tol: Tolerances, banned) -> Candidate | Non
 
     A loop that does not close is remembered as such (loops are immutable), so a small loop
     left open costs its test once, not at every step."""
-    lengths = np.diff(front.joined()[2])
-    for k in np.flatnonzero((lengths == 4) | (lengths == 6)).tolist():
+    if len(front.loops) <= 8:
+        small = [k for k, lp in enumerate(front.loops) if len(lp.ids) in (4, 6)]
+    else:  # many loops (a large domain): their lengths without walking them in Python
+        lengths = np.diff(front.joined()[2])
+        small = np.flatnonzero((lengths == 4) | (lengths == 6)).tolist()
+    for k in small:
         lp = front.loops[k]
         n = len(lp)
         if not banned and (lp.no_closure is tol or lp.no_closure == tol):
