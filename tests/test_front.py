@@ -177,7 +177,10 @@ def test_joined_loops_and_spliced_angles_equal_a_fresh_computation(monkeypatch):
 
     monkeypatch.setattr(Front, "joined", checked_joined)
     monkeypatch.setattr(Front, "cut", checked_cut)
+    from freemesh.geom.generate import refine
+
     domains = Path(__file__).resolve().parents[1] / "domains"
-    for name in ("plate_hole", "bottleneck"):
-        mesh_domain(load_domain(domains / f"{name}.json"), GeometricPolicy(), MesherConfig())
-    assert seen["joined"] > 100 and seen["angles"] > 100
+    for name in ("plate_hole", "bottleneck"):  # refined: fronts meet in many places
+        domain = refine(load_domain(domains / f"{name}.json"), 3)
+        mesh_domain(domain, GeometricPolicy(), MesherConfig())
+    assert seen["joined"] > 100 and seen["angles"] > 1000
