@@ -30,12 +30,19 @@ def loop_angles(pts: np.ndarray) -> np.ndarray:
     n = len(pts)
     out = np.empty(n)
     for i in range(n):
-        j, h = (i + 1) % n, (i - 1) % n
-        nx, ny = pts[j, 0] - pts[i, 0], pts[j, 1] - pts[i, 1]
-        px, py = pts[h, 0] - pts[i, 0], pts[h, 1] - pts[i, 1]
-        ang = math.atan2(nx * py - ny * px, nx * px + ny * py)
-        out[i] = ang + TWO_PI if ang <= 0.0 else ang
+        out[i] = _angle_at(pts, i)
     return out
+
+
+@kernel
+def _angle_at(pts: np.ndarray, i: int) -> float:
+    """The interior angle at vertex ``i`` (:func:`loop_angles`)."""
+    n = len(pts)
+    j, h = (i + 1) % n, (i - 1) % n
+    nx, ny = pts[j, 0] - pts[i, 0], pts[j, 1] - pts[i, 1]
+    px, py = pts[h, 0] - pts[i, 0], pts[h, 1] - pts[i, 1]
+    ang = math.atan2(nx * py - ny * px, nx * px + ny * py)
+    return ang + TWO_PI if ang <= 0.0 else ang
 
 
 @kernel
@@ -49,13 +56,8 @@ def spliced_angles(pts: np.ndarray, old_angles: np.ndarray, first: int, m: int) 
     for t in range(1, m - 1):
         out[t] = old_angles[(first + t) % n_old]
     for t in range(n):
-        if 0 < t < m - 1:
-            continue
-        j, h = (t + 1) % n, (t - 1) % n
-        nx, ny = pts[j, 0] - pts[t, 0], pts[j, 1] - pts[t, 1]
-        px, py = pts[h, 0] - pts[t, 0], pts[h, 1] - pts[t, 1]
-        ang = math.atan2(nx * py - ny * px, nx * px + ny * py)
-        out[t] = ang + TWO_PI if ang <= 0.0 else ang
+        if t == 0 or t >= m - 1:
+            out[t] = _angle_at(pts, t)
     return out
 
 
