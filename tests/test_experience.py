@@ -130,3 +130,21 @@ def test_a_sample_sees_the_state_the_mesher_sees():
     assert len(row) == 1
     np.testing.assert_allclose(row[STATE_COLUMNS].to_numpy()[0], expected, atol=1e-12)
     np.testing.assert_allclose(row[["x", "y"]].to_numpy()[0], [1.0, 1.0], atol=1e-12)
+
+
+def test_targets_follow_the_unit_the_mesher_read_them_in():
+    """With the mesher's unit twice eq. 13's (a size field asking for twice the spacing), the
+    targets are half as far in local units; the states stay in eq. 13's frame."""
+    nodes, quads = grid_mesh(3, 3)
+    plain = extract_samples(nodes, quads, CFG)
+    seen = []
+
+    def twice(p0, scale):
+        seen.append((tuple(p0), scale))
+        return 2.0 * scale
+
+    pulled = extract_samples(nodes, quads, CFG, unit=twice)
+    pd.testing.assert_frame_equal(plain[STATE_COLUMNS], pulled[STATE_COLUMNS])
+    for col in ("x", "y"):
+        np.testing.assert_allclose(pulled[col], 0.5 * plain[col])
+    assert seen and all(scale == 1.0 for _, scale in seen)  # unit squares: |P_0 P_r1| = 1

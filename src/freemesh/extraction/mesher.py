@@ -58,7 +58,7 @@ from freemesh.extraction.smoothing import smooth
 from freemesh.geom import planar
 from freemesh.geom.domain import Domain
 from freemesh.geom.mesh import Mesh
-from freemesh.geom.sizefield import SizeField
+from freemesh.geom.sizefield import SizeField, pulled_unit
 
 
 @dataclass(frozen=True)
@@ -536,7 +536,7 @@ def _observe(front: Front, v: Vertex, cfg: MesherConfig, sizes: SizeField | None
     if sizes is None or cfg.size_pull == 0.0:
         return s, frame
     h = sizes(frame.origin[0], frame.origin[1])
-    return s, replace(frame, scale=frame.scale ** (1.0 - cfg.size_pull) * h**cfg.size_pull)
+    return s, replace(frame, scale=pulled_unit(frame.scale, h, cfg.size_pull))
 
 
 def _rule_order(policy, state_: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -77,6 +77,12 @@ def grid_value(grid: np.ndarray, x0: float, y0: float, cell: float, x: float, y:
     )
 
 
+def pulled_unit(scale: float, h: float, pull: float) -> float:
+    """The local unit ``scale**(1 - pull) * h**pull``: eq. 13's unit ``scale`` (``|P_0 P_r1|``)
+    pulled towards the size ``h`` the boundary asks for (``pull`` 0: the paper's, 1: ``h``)."""
+    return scale ** (1.0 - pull) * h**pull
+
+
 @dataclass(frozen=True)
 class SizeField:
     """The sampled size field of one domain (module docstring)."""

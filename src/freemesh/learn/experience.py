@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import dataclass
 from itertools import combinations
 
@@ -77,10 +78,16 @@ def extract_samples(
     source: str = "",
     qualities: np.ndarray | None = None,
     only: np.ndarray | None = None,
+    unit: Callable[[np.ndarray, float], float] | None = None,
 ) -> pd.DataFrame:
     """Samples from every good element of one mesh (empty when the mesh does not qualify);
     with ``only``, from the good elements among those indices (the mesh still qualifies by all
-    of its elements)."""
+    of its elements).
+
+    ``unit(P_0, |P_0 P_r1|)`` is the local unit the mesher that made the mesh read the policy's
+    point in (its ``size_pull``, :func:`freemesh.geom.sizefield.pulled_unit`): the target point
+    is expressed in it, so that the policy learns the point in the frame it will be applied in
+    (the state stays in eq. 13's frame). None: eq. 13's unit, the paper's."""
     cfg = cfg or ExtractionConfig()
     nodes = np.asarray(nodes, dtype=np.float64)
     quads = np.asarray(quads, dtype=np.int64).reshape(-1, 4)
@@ -94,7 +101,7 @@ def extract_samples(
     if only is not None:
         good = np.intersect1d(good, np.asarray(only, dtype=np.int64))
     for e in good:
-        rows.extend(_element_samples(mesh, int(e), float(qualities[e]), cfg, source))
+        rows.extend(_element_samples(mesh, int(e), float(qualities[e]), cfg, source, unit))
     frame = pd.DataFrame(rows, columns=COLUMNS)
     if cfg.deduplicate and len(frame):
         frame = frame.drop_duplicates(subset=[*STATE_COLUMNS, *TARGET_COLUMNS, "element"])
@@ -132,7 +139,7 @@ class _Topology:
         return sorted(sorted(near, key=lambda f: (dist[f], f))[:limit])
 
 
-def _element_samples(mesh: _Topology, e: int, quality: float, cfg, source) -> list[list]:
+def _element_samples(mesh: _Topology, e: int, quality: float, cfg, source, unit) -> list[list]:
     q = mesh.quads[e].tolist()
     around = mesh.neighbours(e, cfg.max_neighbours)
     ring2 = sorted({g for f in around for g in mesh.neighbours(f, 64)} - set(around) - {e})
@@ -164,7 +171,7 @@ def _element_samples(mesh: _Topology, e: int, quality: float, cfg, source) -> li
                 for rule, p0_at, target_at in _rules_for_chain(m):
                     if rule not in cfg.rules:
                         continue
-                    sample = _sample(ctx, q, start, m, p0_at, rule, target_at, nearby, cfg)
+                    sample = _sample(ctx, q, start, m, p0_at, rule, target_at, nearby, cfg, unit)
                     if sample is not None:
                         out.append([*sample, source, e, quality, mask])
     return out
@@ -289,7 +296,7 @@ class _Config:
         return min(options, key=turn)
 
 
-def _sample(ctx: _Config, q, start, m, p0_at, rule, target_at, nearby, cfg):
+def _sample(ctx: _Config, q, start, m, p0_at, rule, target_at, nearby, cfg, unit=None):
     nodes = ctx.mesh.nodes
     chain = [q[(start + j) % 4] for j in range(m + 1)]
     p0 = chain[p0_at]
@@ -318,6 +325,8 @@ def _sample(ctx: _Config, q, start, m, p0_at, rule, target_at, nearby, cfg):
     frame = LocalFrame.from_points(five[2], five[3])
     fan = _fan(ctx, ids, five, nearby, cfg.fan_radius)
     local = frame.to_local(np.vstack([five, fan, nodes[q[(start + target_at) % 4]]])).ravel()
+    if unit is not None:
+        local[16:18] *= frame.scale / unit(five[2], frame.scale)
     return [*local[:16].tolist(), int(rule), float(local[16]), float(local[17])]
 
 
