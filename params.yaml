@@ -111,12 +111,14 @@ mesher:
   - 0.35
   - 0.6
   ring_points: 8
+  best_rings:
+  - 0.2
   steps_per_quad: 15
   max_steps_extra: 1000
-  choose: first
+  choose: best
   checks_per_quad: 60
   checks_extra: 20000
-  small_loop_budget: 4000
+  small_loop_budget: 0
   max_absorbs: 40
   max_backtracks: 40
   search_vertices: 30

@@ -23,21 +23,28 @@ smallest_loop_first: false
 # Radii (local units) of the rings of fallback points around the predicted point.
 rings: [0.15, 0.35, 0.6]
 ring_points: 8
+# With ``choose: best``, the first pass also weighs points on these rings round the
+# policy's point (the best by eq. 18 of those and the policy's own candidates): a local
+# search of the new point's place, the wider rings being for the fallback search.
+best_rings: [0.2]
 # Step bound: this many steps per expected quad (:func:`expected_quads`), plus
 # ``max_steps_extra``.
 steps_per_quad: 15
 max_steps_extra: 1000
-# "first": the first acceptable candidate in the fixed order; "best": the best by eq. 18.
-choose: first
+# "first": the first acceptable candidate in the fixed order; "best": the best by eq. 18
+# at the first vertex that has one (measured on the held-out validation domains: element
+# quality 0.911 -> 0.935, stretch 0.847 -> 0.886, at about 1.4 times the time).
+choose: best
 # Work bound: validity checks per expected quad, plus ``checks_extra``; when it is spent,
 # every loop left is quadrangulated. Spending much more on search leaves loops too
 # misshapen to close well (measured on D4 refined x8), and on a small domain whose search
 # goes astray (a star of sharp spikes) the fixed part is most of the time.
 checks_per_quad: 60
 checks_extra: 20000
-# Validity checks a depth-first search may spend on closing one small stuck loop (more
-# rarely finds a closing that quadrangulation would not, and costs about 0.3 s a loop).
-small_loop_budget: 4000
+# Validity checks a depth-first search may spend on closing one small stuck loop (0: none;
+# on the validation domains it found no closing better than quadrangulation's, and it
+# cost up to 0.3 s a loop).
+small_loop_budget: 0
 # When stuck: times the quads around the smallest loop may be given back and remeshed ...
 max_absorbs: 40
 # ... and, after that, times the last cuts may be taken back.

@@ -112,6 +112,7 @@ def vertex_candidates(
     quads: np.ndarray,
     info: np.ndarray,
     rewards: np.ndarray,
+    best_only: bool = False,
 ) -> int:
     """The mesher's candidates at vertex ``i`` in its fixed order (module docstring of
     :mod:`freemesh.extraction.mesher`), each proposed, checked (tests 1-5) and scored (eq. 18).
@@ -122,7 +123,8 @@ def vertex_candidates(
     snap]``. Candidate ``c`` goes to ``quads[c]``, ``info[c] = [rule, other node 0, other node 1
     (-1: a new point), reason code (0: valid)]`` and ``rewards[c]``. Evaluation stops after the
     first valid candidate whose reward reaches ``stop_floor`` (give ``inf`` to evaluate all).
-    Returns the number of candidates written.
+    With ``best_only`` only the best valid candidate is sure to be marked valid (code 0): the
+    others may be left untested (code 11, reward 0). Returns the number of candidates written.
     """
     n = len(pts)
     ox, oy, c, s, d = frame[0], frame[1], frame[2], frame[3], frame[4]
@@ -174,34 +176,74 @@ def vertex_candidates(
                 cy += pts[j, 1]
             plan[m, 0], plan[m, 1], plan[m, 2], plan[m, 5] = 0.0, cx / n, cy / n, 0.0
             m += 1
+    sizes = np.empty(m)
+    bounds = np.empty(m)
     for k in range(m):
         rule = int(plan[k, 0])
         quad = quads[k]
-        size = _propose(
+        sizes[k] = _propose(
             pts, ids, i, rule, plan[k, 1], plan[k, 2], plan[k, 3], plan[k, 4],
             plan[k, 5] > 0.0, tol[5], quad, corner_ids,
         )
         length = _CHAIN[rule, 0] + _CHAIN[rule, 1] + 1
-        start = (i - _CHAIN[rule, 0]) % n
         info[k, 0] = rule
         info[k, 1] = corner_ids[length] if length < 4 and corner_ids[length] >= 0 else -1
         info[k, 2] = corner_ids[length + 1] if length < 3 and corner_ids[length + 1] >= 0 else -1
         rewards[k] = 0.0
-        if length > n:
-            info[k, 3] = 10
+        if best_only:
+            # Eq. 18 is at most sqrt(eta_e) (eta_b <= 1): a bound from the quad alone.
+            bounds[k] = math.sqrt(quad_quality(quad)) if length <= n else -1.0
+            info[k, 3] = 11
             continue
-        min_area = max(tol[1] * size * size, tol[2])
-        code = check_quad(
-            pts, ids, angles, start, length, quad, corner_ids, tol[0], min_area, tol[3],
-            tol[4] * size, rem,
-        )
-        if code == 0 and n != length:
-            code = remainder_ok(nodes, ids, start, length, quad, corner_ids, tol[0])
-        info[k, 3] = code
-        if code == 0:
+        info[k, 3] = _test(nodes, pts, ids, angles, i, info[k], quad, sizes[k], tol, rem)
+        if info[k, 3] == 0:
             rewards[k] = _reward(quad, rem)
             if rewards[k] >= stop_floor:
                 return k + 1
+    if best_only:
+        # Branch and bound: test in order of the bound, stop once no bound can beat the best
+        # reward found; the result is the best valid candidate (the first of equals), as
+        # testing every one would give, with far fewer tests where the front is long.
+        order = np.argsort(-bounds, kind="mergesort")
+        best_r, best_k = -1.0, m
+        for t in range(m):
+            k = order[t]
+            if bounds[k] < 0.0 or bounds[k] < best_r:
+                break
+            code = _test(nodes, pts, ids, angles, i, info[k], quads[k], sizes[k], tol, rem)
+            info[k, 3] = code
+            if code == 0:
+                rewards[k] = _reward(quads[k], rem)
+                if rewards[k] > best_r or (rewards[k] == best_r and k < best_k):
+                    best_r, best_k = rewards[k], k
+        for k in range(m):
+            if info[k, 3] == 11 and bounds[k] < 0.0:
+                info[k, 3] = 10
     return m
+
+
+@kernel
+def _test(nodes, pts, ids, angles, i, row, quad, size, tol, rem) -> int:
+    """Tests 1-5 of one proposed candidate (``row``: its ``info`` row); its reason code (0:
+    valid); ``rem`` receives its junction angles."""
+    n = len(pts)
+    rule = row[0]
+    length = _CHAIN[rule, 0] + _CHAIN[rule, 1] + 1
+    if length > n:
+        return 10
+    start = (i - _CHAIN[rule, 0]) % n
+    min_area = max(tol[1] * size * size, tol[2])
+    corner_ids = np.empty(4, dtype=np.int64)
+    for j in range(length):
+        corner_ids[j] = ids[(start + j) % n]
+    for j in range(4 - length):  # as _propose numbers them: an existing node, or new -1 - j
+        corner_ids[length + j] = row[1 + j] if row[1 + j] >= 0 else -1 - j
+    code = check_quad(
+        pts, ids, angles, start, length, quad, corner_ids, tol[0], min_area, tol[3],
+        tol[4] * size, rem,
+    )
+    if code == 0 and n != length:
+        code = remainder_ok(nodes, ids, start, length, quad, corner_ids, tol[0])
+    return code
 
 

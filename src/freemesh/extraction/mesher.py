@@ -10,7 +10,9 @@ depends on ``MesherConfig.fallback``:
 
 1. the policy's rules with its point, then connections to the nearest front vertices across
    the region (rule 0 onto a vertex, rule 3 onto an edge), at up to ``vertices_per_step``
-   reference points in order of angle, with the quality floor;
+   reference points in order of angle, with the quality floor; with ``choose: best`` (the
+   default) also points on ``best_rings`` round the policy's point, the best of them by eq. 18
+   taken at the first vertex that has one;
 2. the same with rings of points round the prediction and points along the corner's bisector,
    over every front vertex, the floor lifted; then with the tolerances relaxed;
 3. a star of quads round one new point or a small search for a small stuck loop, or the stuck
@@ -27,7 +29,7 @@ when the work bound of the whole meshing is spent, every loop left is quadrangul
 ``"plain"`` (the paper's mesher): the policy's rules with its point at each front vertex in
 order of angle, the first valid quad taken; nothing else.
 
-The work is bounded (steps and validity checks per boundary vertex), so meshing ends with an
+The work is bounded (steps and validity checks per expected quad), so meshing ends with an
 all-quad mesh of strictly convex quads covering the domain exactly, or raises
 :class:`~freemesh.errors.MeshingError` saying why, with the quads made so far as ``partial``.
 Finally the interior nodes are smoothed with the boundary fixed
@@ -97,21 +99,28 @@ class MesherConfig:
     #: Radii (local units) of the rings of fallback points around the predicted point.
     rings: tuple[float, ...] = (0.15, 0.35, 0.6)
     ring_points: int = 8
+    #: With ``choose: best``, the first pass also weighs points on these rings round the
+    #: policy's point (the best by eq. 18 of those and the policy's own candidates): a local
+    #: search of the new point's place, the wider rings being for the fallback search.
+    best_rings: tuple[float, ...] = (0.2,)
     #: Step bound: this many steps per expected quad (:func:`expected_quads`), plus
     #: ``max_steps_extra``.
     steps_per_quad: int = 15
     max_steps_extra: int = 1000
-    #: "first": the first acceptable candidate in the fixed order; "best": the best by eq. 18.
-    choose: Literal["first", "best"] = "first"
+    #: "first": the first acceptable candidate in the fixed order; "best": the best by eq. 18
+    #: at the first vertex that has one (measured on the held-out validation domains: element
+    #: quality 0.911 -> 0.935, stretch 0.847 -> 0.886, at about 1.4 times the time).
+    choose: Literal["first", "best"] = "best"
     #: Work bound: validity checks per expected quad, plus ``checks_extra``; when it is spent,
     #: every loop left is quadrangulated. Spending much more on search leaves loops too
     #: misshapen to close well (measured on D4 refined x8), and on a small domain whose search
     #: goes astray (a star of sharp spikes) the fixed part is most of the time.
     checks_per_quad: int = 60
     checks_extra: int = 20_000
-    #: Validity checks a depth-first search may spend on closing one small stuck loop (more
-    #: rarely finds a closing that quadrangulation would not, and costs about 0.3 s a loop).
-    small_loop_budget: int = 4000
+    #: Validity checks a depth-first search may spend on closing one small stuck loop (0: none;
+    #: on the validation domains it found no closing better than quadrangulation's, and it
+    #: cost up to 0.3 s a loop).
+    small_loop_budget: int = 0
     #: When stuck: times the quads around the smallest loop may be given back and remeshed ...
     max_absorbs: int = 40
     #: ... and, after that, times the last cuts may be taken back.
@@ -239,6 +248,7 @@ def extract_all(
     expected = expected_quads(front)
     stats.budget = cfg.checks_per_quad * expected + cfg.checks_extra
     offsets = _ring_offsets(cfg.rings, cfg.ring_points)
+    best_offsets = _ring_offsets(cfg.best_rings, cfg.ring_points)
     max_steps = cfg.steps_per_quad * expected + cfg.max_steps_extra
     plain = cfg.fallback == "plain"
     relaxed = replace(
@@ -271,14 +281,18 @@ def extract_all(
                 raise _stuck(front, stats, "stuck: no valid quad of the policy at any vertex")
         if cand is None:
             step_cfg = cfg if stats.steps >= search_until else replace(cfg, choose="best")
-            cand = _step(front, policy, step_cfg, offsets, stats, banned, sizes, dead)
+            rings = (best_offsets if step_cfg.choose == "best" else offsets, offsets)
+            cand = _step(front, policy, step_cfg, rings, stats, banned, sizes, dead)
         if cand is None:
             stats.relaxed += 1
             cfg_relaxed = replace(cfg, tolerances=relaxed)
             cand = _search(front, policy, cfg_relaxed, offsets, 0.0, (), banned, stats, sizes)
         if cand is None and (
             closures.star_closure(front, cfg.tolerances, keys)
-            or closures.solve_small_loop(front, relaxed, keys, cfg.small_loop_budget, stats)
+            or (
+                cfg.small_loop_budget > 0
+                and closures.solve_small_loop(front, relaxed, keys, cfg.small_loop_budget, stats)
+            )
         ):
             stats.closures += 1
             dead.clear()
@@ -410,7 +424,9 @@ def _plain_step(front: Front, policy, cfg: MesherConfig, stats: MeshingStats, si
 
 def _step(front, policy, cfg, offsets, stats, banned, sizes, dead) -> Candidate | None:
     """Step 1 of the fallback order, then step 2 without relaxing (module docstring); the
-    vertices in ``dead`` (:class:`~freemesh.extraction.dead_ends.DeadEnds`) are passed over."""
+    vertices in ``dead`` (:class:`~freemesh.extraction.dead_ends.DeadEnds`) are passed over.
+    ``offsets``: the ring offsets of the first pass and of the search."""
+    first_offsets, offsets = offsets
     tried: set[Vertex] = set()
     target = None
     if cfg.smallest_loop_first:
@@ -421,7 +437,7 @@ def _step(front, policy, cfg, offsets, stats, banned, sizes, dead) -> Candidate 
     for v in front.lowest_vertices(cfg.vertices_per_step, loop=target, skip=skip):
         tried.add(v)
         cand, first = _at_vertex(
-            front, v, policy, cfg, offsets, cfg.quality_floor, banned, stats, sizes, dead
+            front, v, policy, cfg, first_offsets, cfg.quality_floor, banned, stats, sizes, dead
         )
         if cand is not None:
             if first:
@@ -510,8 +526,21 @@ def _at_vertex(
         quads,
         info,
         rewards,
+        cfg.choose == "best" and not banned,
     )
     stats.checks += count
+    if cfg.choose == "best" and not banned:
+        # The best by eq. 18 (the first of equals, as the loop below would take it), built alone.
+        ok = (info[:count, 3] == 0) & (rewards[:count] >= floor)
+        if not ok.any():
+            best = None
+        else:
+            c = int(np.argmax(np.where(ok, rewards[:count], -np.inf)))
+            best = _candidate(front, v, quads[c], info[c])
+        if best is None and dead is not None:
+            dead.mark(front, v, floor <= 0.0, frame.scale, point)
+        # "First choice" here: the best is the policy's own proposal.
+        return best, best is not None and c == 0
     best, best_r = None, -1.0
     for c in range(count):
         if info[c, 3] != 0:

@@ -31,6 +31,7 @@ REASONS = (
     "cut would leave a loop with an odd number of edges",
     "cut would leave a four-vertex loop that is no quad",
     "front too short for the rule",
+    "not tested: its quality bound is below the best candidate's reward",
 )
 
 
