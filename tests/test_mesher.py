@@ -166,3 +166,20 @@ def test_stress_polygons_that_once_failed_are_meshed_validly(kind, seed, why):
     check_mesh(mesh, domain)
     assert mesh_quality(mesh)["non_convex_quads"] == 0, why
     assert mesh.meta["attempt"] == 1, why
+
+
+@pytest.mark.parametrize("name", ["bracket", "plate_hole", "uneven"])
+def test_branch_and_bound_picks_what_testing_every_candidate_picks(name, monkeypatch):
+    """``choose: best`` tests candidates in order of their quality bound and stops when none can
+    beat the best reward found: the meshes equal those of testing every candidate."""
+    from freemesh.extraction import candidate_kernels
+    from freemesh.extraction.policy import load_shipped_policy
+
+    domain = load_domain(DOMAINS / f"{name}.json")
+    policy = load_shipped_policy()
+    bounded = mesh_domain(domain, policy, MesherConfig(choose="best"))
+    every = candidate_kernels.vertex_candidates
+    monkeypatch.setattr(candidate_kernels, "vertex_candidates", lambda *a: every(*a[:15], False))
+    full = mesh_domain(domain, policy, MesherConfig(choose="best"))
+    np.testing.assert_array_equal(bounded.quads, full.quads)
+    np.testing.assert_array_equal(bounded.nodes, full.nodes)
