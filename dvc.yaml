@@ -137,6 +137,7 @@ stages:
         - src/freemesh/extraction/smoothing.py
         - src/freemesh/extraction/state.py
         - src/freemesh/extraction/validity_kernels.py
+        - src/freemesh/extraction/vertex_search.py
         - src/freemesh/geom/compiled.py
         - src/freemesh/geom/domain.py
         - src/freemesh/geom/generate.py
@@ -195,6 +196,7 @@ stages:
       - src/freemesh/extraction/smoothing.py
       - src/freemesh/extraction/state.py
       - src/freemesh/extraction/validity_kernels.py
+      - src/freemesh/extraction/vertex_search.py
       - src/freemesh/geom/compiled.py
       - src/freemesh/geom/domain.py
       - src/freemesh/geom/mesh.py

@@ -41,9 +41,7 @@ turn and the clean-up switch are one config section (:class:`MesherConfig`, ``co
 
 from __future__ import annotations
 
-import functools
 import math
-import threading
 import time
 from dataclasses import dataclass, field, replace
 from typing import Literal
@@ -51,7 +49,7 @@ from typing import Literal
 import numpy as np
 
 from freemesh.errors import MeshingError
-from freemesh.extraction import candidate_kernels, closures, rules, state
+from freemesh.extraction import closures, rules, vertex_search
 from freemesh.extraction.dead_ends import DeadEnds
 from freemesh.extraction.front import Front, Vertex
 from freemesh.extraction.policy import Policy
@@ -60,7 +58,7 @@ from freemesh.extraction.smoothing import smooth
 from freemesh.geom import planar
 from freemesh.geom.domain import Domain
 from freemesh.geom.mesh import Mesh
-from freemesh.geom.sizefield import SizeField, pulled_unit
+from freemesh.geom.sizefield import SizeField
 
 
 @dataclass(frozen=True)
@@ -407,7 +405,7 @@ def _plain_step(front: Front, policy, cfg: MesherConfig, stats: MeshingStats, si
     )
     for n, (_, k, i) in enumerate(order):
         v = (k, i)
-        s, frame = _observe(front, v, cfg, sizes)
+        s, frame = vertex_search.observe(front, v, cfg, sizes)
         ranking, point = policy.rule_ranking(s)
         for r, rule in enumerate(ranking):
             p = frame.to_global(point) if rule in (Rule.ADD_VERTEX, Rule.ADD_TWO) else None
@@ -436,7 +434,7 @@ def _step(front, policy, cfg, offsets, stats, banned, sizes, dead) -> Candidate 
     skip = dead.skip(False) if dead is not None else None
     for v in front.lowest_vertices(cfg.vertices_per_step, loop=target, skip=skip):
         tried.add(v)
-        cand, first = _at_vertex(
+        cand, first = vertex_search.at_vertex(
             front, v, policy, cfg, first_offsets, cfg.quality_floor, banned, stats, sizes, dead
         )
         if cand is not None:
@@ -463,7 +461,9 @@ def _search(
         if stats.checks > stats.budget or tried >= cfg.search_vertices:
             return None
         tried += 1
-        cand, _ = _at_vertex(front, v, policy, cfg, offsets, floor, banned, stats, sizes, dead)
+        cand, _ = vertex_search.at_vertex(
+            front, v, policy, cfg, offsets, floor, banned, stats, sizes, dead
+        )
         if cand is not None:
             return cand
     return None
@@ -489,131 +489,3 @@ def _search_order(
         if len(out) >= n:
             break
     return out
-
-
-def _at_vertex(
-    front, v, policy, cfg, offsets, floor, banned, stats, sizes, dead=None
-) -> tuple[Candidate | None, bool]:
-    """The first acceptable candidate at ``v`` in the fixed order; and whether it was the first.
-
-    After the policy's rules and points come connections to the nearest front vertices across
-    the region (rule 0 onto a vertex, rule 3 onto an edge), which close strips and gaps where
-    fronts meet, then rings of points around the prediction (compiled:
-    :func:`freemesh.extraction.candidate_kernels.vertex_candidates`).
-    """
-    s, frame = _observe(front, v, cfg, sizes)
-    order, point = _rule_order(policy, s)
-    # With a quality floor (the first pass) only the policy's own proposals and the connections
-    # are tried: the wider rings are for when nothing else will do.
-    full = floor <= 0.0 or cfg.choose == "best"
-    k, i = v
-    lp = front.loops[k]
-    quads, info, rewards = _buffers(len(offsets))
-    stop = floor if cfg.choose == "first" and not banned else np.inf
-    count = candidate_kernels.vertex_candidates(
-        front.nodes,
-        lp.pts,
-        lp.ids,
-        lp.angles,
-        i,
-        order,
-        point,
-        np.array([frame.origin[0], frame.origin[1], frame.cos, frame.sin, frame.scale]),
-        offsets[1:],
-        full,
-        stop,
-        _tolerance_array(cfg.tolerances),
-        quads,
-        info,
-        rewards,
-        cfg.choose == "best" and not banned,
-    )
-    stats.checks += count
-    if cfg.choose == "best" and not banned:
-        # The best by eq. 18 (the first of equals, as the loop below would take it), built alone.
-        ok = (info[:count, 3] == 0) & (rewards[:count] >= floor)
-        if not ok.any():
-            best = None
-        else:
-            c = int(np.argmax(np.where(ok, rewards[:count], -np.inf)))
-            best = _candidate(front, v, quads[c], info[c])
-        if best is None and dead is not None:
-            dead.mark(front, v, floor <= 0.0, frame.scale, point)
-        # "First choice" here: the best is the policy's own proposal.
-        return best, best is not None and c == 0
-    best, best_r = None, -1.0
-    for c in range(count):
-        if info[c, 3] != 0:
-            continue
-        cand = _candidate(front, v, quads[c], info[c])
-        if banned and rules.choice_key(front, cand) in banned:
-            continue
-        r = float(rewards[c])
-        if cfg.choose == "first" and r >= floor:
-            return cand, c == 0
-        if r >= floor and r > best_r:
-            best, best_r = cand, r
-    if best is None and dead is not None:
-        dead.mark(front, v, floor <= 0.0, frame.scale, point)
-    return best, False
-
-
-def _observe(front: Front, v: Vertex, cfg: MesherConfig, sizes: SizeField | None):
-    """``S_t`` at ``v`` and the frame the policy's point is read in: eq. 13's, its unit pulled
-    towards the size field by ``cfg.size_pull``."""
-    s, frame = state.observe(front, v)
-    if sizes is None or cfg.size_pull == 0.0:
-        return s, frame
-    h = sizes(frame.origin[0], frame.origin[1])
-    return s, replace(frame, scale=pulled_unit(frame.scale, h, cfg.size_pull))
-
-
-def _rule_order(policy, state_: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The policy's rule order as an int array and its local point (float64)."""
-    if hasattr(policy, "rule_order"):
-        return policy.rule_order(state_)
-    ranking, point = policy.rule_ranking(state_)
-    return np.asarray([int(r) for r in ranking], dtype=np.int64), np.asarray(point, float)
-
-
-_SCRATCH = threading.local()
-
-
-def _buffers(n_offsets: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Scratch arrays for :func:`freemesh.extraction.candidate_kernels.vertex_candidates`, one
-    set per thread (reused: a candidate that is kept is copied out first)."""
-    cache = _SCRATCH.__dict__.setdefault("by_size", {})
-    if n_offsets not in cache:
-        cap = candidate_kernels.candidate_capacity(n_offsets - 1)
-        info = np.empty((cap, 4), dtype=np.int64)
-        cache[n_offsets] = (np.empty((cap, 4, 2)), info, np.empty(cap))
-    return cache[n_offsets]
-
-
-@functools.lru_cache(maxsize=32)
-def _tolerance_array(tol: Tolerances) -> np.ndarray:
-    return np.array(
-        [
-            tol.min_corner_sine,
-            tol.min_area_ratio,
-            tol.min_area,
-            math.radians(tol.min_junction_deg),
-            tol.min_gap,
-            tol.snap,
-        ]
-    )
-
-
-def _candidate(front: Front, v: Vertex, quad: np.ndarray, info: np.ndarray) -> Candidate:
-    """The :class:`Candidate` of one kernel result (``info = [rule, node, node, code]``)."""
-    rule = Rule(int(info[0]))
-    before, after = rules.CHAIN[rule]
-    lp = front.loops[v[0]]
-    n = len(lp)
-    length = before + after + 1
-    size = sum(
-        math.hypot(*(lp.pts[(v[1] - before + j + 1) % n] - lp.pts[(v[1] - before + j) % n]))
-        for j in range(length - 1)
-    ) / (length - 1)
-    others = tuple(int(o) if o >= 0 else None for o in info[1 : 1 + 4 - length])
-    return Candidate(rule, v, before, after, others, quad.copy(), size)
