@@ -189,21 +189,12 @@ def test_clean_up_keeps_every_invariant_on_random_split_grids(case):
     [
         # singularity and cost before, then after, on one pass of the shipped policy
         # (they change when a new policy ships: its meshes are what the clean-up is given)
-        ("bracket", (16, 62, 10, 36)),
-        ("plate_hole", (11, 32, 3, 16)),
-        pytest.param(
-            "pentagon",
-            (7, 22, 3, 10),
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="known: the clean-up lowers this mesh's mean element quality by 0.039 "
-                "(0.931 -> 0.892) while it removes 4 irregular nodes; the guard bounds the worst "
-                "changed quad, not the mean (issue 9)",
-            ),
-        ),
-        ("bottleneck", (4, 8, 0, 0)),
-        ("wedge", (4, 12, 3, 8)),
-        ("uneven", (16, 37, 7, 16)),
+        ("bracket", (3, 16, 1, 12)),
+        ("plate_hole", (23, 60, 6, 16)),
+        ("pentagon", (5, 10, 3, 6)),
+        ("bottleneck", (19, 40, 13, 28)),
+        ("wedge", (6, 12, 2, 4)),
+        ("uneven", (19, 40, 9, 20)),
     ],
 )
 def test_golden_counts_with_the_shipped_policy(name, golden):
