@@ -113,6 +113,7 @@ mesher:
   ring_points: 8
   best_rings:
   - 0.2
+  size_weight: 0.5
   steps_per_quad: 15
   max_steps_extra: 1000
   choose: best

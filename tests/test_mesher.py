@@ -179,7 +179,24 @@ def test_branch_and_bound_picks_what_testing_every_candidate_picks(name, monkeyp
     policy = load_shipped_policy()
     bounded = mesh_domain(domain, policy, MesherConfig(choose="best"))
     every = candidate_kernels.vertex_candidates
-    monkeypatch.setattr(candidate_kernels, "vertex_candidates", lambda *a: every(*a[:15], False))
+
+    def test_every_one(*a):
+        floor, quads, info, rewards, best_only, target, weight = a[10], *a[12:15], *a[15:18]
+        count = every(*a[:10], np.inf, *a[11:15], False)
+        if best_only:  # the winner by reward x size factor among the valid ones over the floor
+            score = [
+                rewards[c] * candidate_kernels.size_factor(quads[c], target, weight)
+                if info[c, 3] == 0 and rewards[c] >= floor
+                else -1.0
+                for c in range(count)
+            ]
+            win = int(np.argmax(score))
+            info[:count, 3] = np.where(info[:count, 3] == 0, 11, info[:count, 3])
+            if score[win] >= 0.0:
+                info[win, 3] = 0
+        return count
+
+    monkeypatch.setattr(candidate_kernels, "vertex_candidates", test_every_one)
     full = mesh_domain(domain, policy, MesherConfig(choose="best"))
     np.testing.assert_array_equal(bounded.quads, full.quads)
     np.testing.assert_array_equal(bounded.nodes, full.nodes)

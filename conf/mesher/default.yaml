@@ -27,6 +27,12 @@ ring_points: 8
 # policy's point (the best by eq. 18 of those and the policy's own candidates): a local
 # search of the new point's place, the wider rings being for the fallback search.
 best_rings: [0.2]
+# With ``choose: best``, candidates compete by eq. 18 times ``(min(L, h) / max(L, h)) **
+# size_weight`` (``L`` the quad's mean edge, ``h`` the boundary's size there): eq. 18 alone
+# lets the best shapes grow layer by layer (x16 refinements had 0.66x DelQuad's count).
+# 0.5 measured best on the validation domains (element quality 0.923 -> 0.932, taper
+# 0.092 -> 0.070; refined x6: 0.56-0.77x -> 0.90-0.98x DelQuad's count).
+size_weight: 0.5
 # Step bound: this many steps per expected quad (:func:`expected_quads`), plus
 # ``max_steps_extra``.
 steps_per_quad: 15

@@ -113,6 +113,8 @@ def vertex_candidates(
     info: np.ndarray,
     rewards: np.ndarray,
     best_only: bool = False,
+    size_target: float = 0.0,
+    size_weight: float = 0.0,
 ) -> int:
     """The mesher's candidates at vertex ``i`` in its fixed order (module docstring of
     :mod:`freemesh.extraction.mesher`), each proposed, checked (tests 1-5) and scored (eq. 18).
@@ -123,8 +125,11 @@ def vertex_candidates(
     snap]``. Candidate ``c`` goes to ``quads[c]``, ``info[c] = [rule, other node 0, other node 1
     (-1: a new point), reason code (0: valid)]`` and ``rewards[c]``. Evaluation stops after the
     first valid candidate whose reward reaches ``stop_floor`` (give ``inf`` to evaluate all).
-    With ``best_only`` only the best valid candidate is sure to be marked valid (code 0): the
-    others may be left untested (code 11, reward 0). Returns the number of candidates written.
+    With ``best_only`` the valid candidates whose reward reaches ``stop_floor`` compete by
+    their reward times :func:`size_factor` (``size_target``, ``size_weight``); only the winner
+    is marked valid (code 0), the others not chosen (code 11: untested because their bound was
+    below the winner's score, or beaten; reward 0 if untested). Returns the number of
+    candidates written.
     """
     n = len(pts)
     ox, oy, c, s, d = frame[0], frame[1], frame[2], frame[3], frame[4]
@@ -192,7 +197,11 @@ def vertex_candidates(
         rewards[k] = 0.0
         if best_only:
             # Eq. 18 is at most sqrt(eta_e) (eta_b <= 1): a bound from the quad alone.
-            bounds[k] = math.sqrt(quad_quality(quad)) if length <= n else -1.0
+            bounds[k] = (
+                math.sqrt(quad_quality(quad)) * size_factor(quad, size_target, size_weight)
+                if length <= n
+                else -1.0
+            )
             info[k, 3] = 11
             continue
         info[k, 3] = _test(nodes, pts, ids, angles, i, info[k], quad, sizes[k], tol, rem)
@@ -202,24 +211,45 @@ def vertex_candidates(
                 return k + 1
     if best_only:
         # Branch and bound: test in order of the bound, stop once no bound can beat the best
-        # reward found; the result is the best valid candidate (the first of equals), as
+        # score found; the result is the best valid candidate (the first of equals), as
         # testing every one would give, with far fewer tests where the front is long.
         order = np.argsort(-bounds, kind="mergesort")
-        best_r, best_k = -1.0, m
+        best_s, best_k = -1.0, m
         for t in range(m):
             k = order[t]
-            if bounds[k] < 0.0 or bounds[k] < best_r:
+            if bounds[k] < 0.0 or bounds[k] < best_s:
                 break
             code = _test(nodes, pts, ids, angles, i, info[k], quads[k], sizes[k], tol, rem)
-            info[k, 3] = code
-            if code == 0:
-                rewards[k] = _reward(quads[k], rem)
-                if rewards[k] > best_r or (rewards[k] == best_r and k < best_k):
-                    best_r, best_k = rewards[k], k
+            if code != 0:
+                info[k, 3] = code
+                continue
+            rewards[k] = _reward(quads[k], rem)
+            if rewards[k] < stop_floor:
+                continue  # valid but below the floor: not chosen (stays 11)
+            score = rewards[k] * size_factor(quads[k], size_target, size_weight)
+            if score > best_s or (score == best_s and k < best_k):
+                best_s, best_k = score, k
+        if best_k < m:
+            info[best_k, 3] = 0
         for k in range(m):
             if info[k, 3] == 11 and bounds[k] < 0.0:
                 info[k, 3] = 10
     return m
+
+
+@kernel
+def size_factor(quad: np.ndarray, target: float, weight: float) -> float:
+    """``(min(L, t) / max(L, t)) ** weight`` for the quad's mean edge length ``L`` and the
+    target size ``t`` (1 when either is 0): how far the quad is from the size asked for."""
+    if weight == 0.0 or target <= 0.0:
+        return 1.0
+    length = 0.0
+    for j in range(4):
+        length += math.hypot(quad[(j + 1) % 4, 0] - quad[j, 0], quad[(j + 1) % 4, 1] - quad[j, 1])
+    length *= 0.25
+    if length <= 0.0:
+        return 0.0
+    return (min(length, target) / max(length, target)) ** weight
 
 
 @kernel

@@ -43,7 +43,10 @@ def at_vertex(
     k, i = v
     lp = front.loops[k]
     quads, info, rewards = _buffers(len(offsets))
-    stop = floor if cfg.choose == "first" and not banned else np.inf
+    best_only = cfg.choose == "best" and not banned
+    stop = floor if (cfg.choose == "first" and not banned) or best_only else np.inf
+    # The size the candidates are weighed against: the boundary's there, or eq. 13's unit.
+    target = sizes(frame.origin[0], frame.origin[1]) if sizes is not None else frame.scale
     count = candidate_kernels.vertex_candidates(
         front.nodes,
         lp.pts,
@@ -60,7 +63,9 @@ def at_vertex(
         quads,
         info,
         rewards,
-        cfg.choose == "best" and not banned,
+        best_only,
+        target,
+        cfg.size_weight,
     )
     stats.checks += count
     if cfg.choose == "best" and not banned:
