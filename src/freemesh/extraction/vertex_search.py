@@ -26,7 +26,8 @@ def at_vertex(
 ) -> tuple[Candidate | None, bool]:
     """The candidate to cut at ``v`` with reward at least ``floor``, and whether it is the
     policy's own first proposal: the first acceptable one in the fixed order
-    (``cfg.choose == "first"``), or the best by eq. 18 (``"best"``); None (and ``v`` marked in
+    (``cfg.choose == "first"``), or the best by eq. 18 times the size factor (``"best"``, the
+    kernel's branch and bound picks it); None (and ``v`` marked in
     ``dead``, when given) if there is none. ``offsets`` are the ring offsets tried round the
     policy's point when the rings are tried (no floor, or ``"best"``).
 
@@ -69,7 +70,7 @@ def at_vertex(
     )
     stats.checks += count
     if cfg.choose == "best" and not banned:
-        # The best by eq. 18 (the first of equals, as the loop below would take it), built alone.
+        # The kernel's winner (eq. 18 times the size factor) is the one valid candidate left.
         ok = (info[:count, 3] == 0) & (rewards[:count] >= floor)
         if not ok.any():
             best = None
