@@ -175,6 +175,7 @@ stages:
     deps:
       - src/freemesh/assess/baselines.py
       - src/freemesh/assess/evaluation.py
+      - src/freemesh/assess/fe_accuracy.py
       - src/freemesh/assess/metrics.py
       - src/freemesh/assess/plot.py
       - src/freemesh/assess/report.py

@@ -163,6 +163,7 @@ evaluate:
   repeats: 1
   gmsh_same_boundary: true
   pictures: true
+  fe_accuracy: true
   select_round: best
 baselines:
   methods:

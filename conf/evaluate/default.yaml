@@ -27,6 +27,9 @@ repeats: 1
 gmsh_same_boundary: true
 # a PNG of every mesh, logged to MLflow
 pictures: true
+# Solve a Poisson problem on every all-quad mesh (:mod:`freemesh.assess.fe_accuracy`):
+# the relative L2 and H1 errors per domain and method.
+fe_accuracy: true
 # Which evolution round is evaluated (and shipped): "best" by its validation score, or
 # "last" (the paper's self-evolution ships its last round).
 select_round: best

@@ -22,6 +22,7 @@ import numpy as np
 import pandas as pd
 
 from freemesh.assess.baselines import gmsh_quad_mesh, load_as_given
+from freemesh.assess.fe_accuracy import poisson_errors
 from freemesh.assess.metrics import QUALITY_KEYS, mesh_quality
 from freemesh.errors import BaselineError, MeshingError
 from freemesh.extraction.attempts import cleaned, mesh_until_done
@@ -58,6 +59,9 @@ class EvalConfig:
     #: Also DelQuad on FreeMesh's own (cleaned) boundary.
     gmsh_same_boundary: bool = True
     pictures: bool = True  #: a PNG of every mesh, logged to MLflow
+    #: Solve a Poisson problem on every all-quad mesh (:mod:`freemesh.assess.fe_accuracy`):
+    #: the relative L2 and H1 errors per domain and method.
+    fe_accuracy: bool = True
     #: Which evolution round is evaluated (and shipped): "best" by its validation score, or
     #: "last" (the paper's self-evolution ships its last round).
     select_round: Literal["best", "last"] = "best"
@@ -118,7 +122,8 @@ def evaluate_domains(
             for j, method in enumerate(methods):
                 mesh = results[0][j]
                 seconds = statistics.median(r[j].meta["seconds"] for r in results)
-                rows.append(_row(Path(path), method, mesh, seconds, cleaned_boundary))
+                row = _row(Path(path), method, mesh, seconds, cleaned_boundary)
+                rows.append(row | _fe_errors(mesh, cfg.fe_accuracy))
                 if keep_meshes:
                     meshes[(Path(path).stem, method)] = mesh
     return pd.DataFrame(rows), meshes
@@ -146,6 +151,14 @@ def _row(path: Path, method: str, mesh: Mesh, seconds: float, cleaned_boundary: 
             else np.nan
         ),
     }
+
+
+def _fe_errors(mesh: Mesh, wanted: bool) -> dict:
+    """The FE check's errors (NaN when not wanted or the mesh has triangles)."""
+    if not wanted or len(mesh.triangles) or not len(mesh.quads):
+        return {"fe_l2_error": np.nan, "fe_h1_error": np.nan}
+    fe = poisson_errors(mesh)
+    return {"fe_l2_error": fe.l2_error, "fe_h1_error": fe.h1_error}
 
 
 def _boundary_kept(mesh: Mesh, path, cleaned_boundary: bool) -> bool:

@@ -128,6 +128,18 @@ def write_report(
             _md(policy, 2),
             "",
         ]
+    if "fe_h1_error" in ok and ok["fe_h1_error"].notna().any():
+        fe = ok.pivot_table(index="domain", columns="method", values="fe_h1_error")
+        fe.loc["mean"] = fe.mean()
+        out += [
+            "## Solution accuracy: relative H1 error of a Poisson solve (bilinear quads)",
+            "",
+            "`freemesh.assess.fe_accuracy`; blank where the mesh has triangles. Lower is better;",
+            "it also falls with the node count.",
+            "",
+            _md(fe, 4),
+            "",
+        ]
     if pictures:
         out += ["## Meshes", ""]
         out += [f"![{name}]({rel})" for name, rel in sorted(pictures.items())]

@@ -74,7 +74,7 @@ def main() -> None:
             summary[method] = {k: float(avg.loc[method, k]) for k in SUMMARY_KEYS}
         write_json(summary, args.out / "metrics.json")
         fm = rows[(rows["method"] == "freemesh") & rows["ok"]]
-        per_domain = [*SEVEN, "first_choice_rate", "attempt"]
+        per_domain = [*SEVEN, "first_choice_rate", "attempt", "fe_l2_error", "fe_h1_error"]
         run.log_metrics(
             {
                 f"eval/{r.domain}/{m}": float(getattr(r, m))
