@@ -40,6 +40,14 @@ def test_rows_per_method_with_the_policy_figures(tmp_path):
     assert avg.loc["freemesh", "domains_meshed"] == 1 and set(SEVEN) <= set(avg.columns)
     text = write_report(rows, tmp_path / "report.md")
     assert "first proposal" in text and "Completeness" in text
+    # The FE check: errors on every all-quad mesh (a 6 x 4 rectangle: small but finite), none
+    # where there are triangles, and its table in the report.
+    for row in rows.itertuples():
+        assert np.isfinite(row.fe_h1_error) == bool(row.all_quad), row.method
+    assert 0.0 < fm["fe_l2_error"] < fm["fe_h1_error"] < 1.0
+    assert "Solution accuracy" in text
+    off = evaluate_domains([_domain(tmp_path)], GeometricPolicy(), EvalConfig(fe_accuracy=False))[0]
+    assert off["fe_h1_error"].isna().all()
 
 
 def test_a_domain_not_finished_is_described_by_its_partial_mesh(tmp_path, monkeypatch):
