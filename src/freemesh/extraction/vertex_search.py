@@ -71,12 +71,9 @@ def at_vertex(
     stats.checks += count
     if cfg.choose == "best" and not banned:
         # The kernel's winner (eq. 18 times the size factor) is the one valid candidate left.
-        ok = (info[:count, 3] == 0) & (rewards[:count] >= floor)
-        if not ok.any():
-            best = None
-        else:
-            c = int(np.argmax(np.where(ok, rewards[:count], -np.inf)))
-            best = _candidate(front, v, quads[c], info[c])
+        won = np.flatnonzero(info[:count, 3] == 0)
+        c = int(won[0]) if len(won) else -1
+        best = _candidate(front, v, quads[c], info[c]) if c >= 0 else None
         if best is None and dead is not None:
             dead.mark(front, v, floor <= 0.0, frame.scale, point)
         # "First choice" here: the best is the policy's own proposal.
