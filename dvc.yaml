@@ -124,7 +124,11 @@ stages:
       deps:
         - src/freemesh/assess/baselines.py
         - src/freemesh/errors.py
+        - src/freemesh/extraction/attempts.py
         - src/freemesh/extraction/candidate_kernels.py
+        - src/freemesh/extraction/cleanup.py
+        - src/freemesh/extraction/cleanup_kernels.py
+        - src/freemesh/extraction/cleanup_search.py
         - src/freemesh/extraction/closures.py
         - src/freemesh/extraction/dead_ends.py
         - src/freemesh/extraction/fan.py

@@ -59,6 +59,8 @@ evolve:
   a2c_share: 0.25
   warm_start: false
   partial_meshes: false
+  teacher: cleaned
+  regular_only: true
   domains:
   - domains/pentagon.json
   - domains/bracket.json
@@ -114,6 +116,7 @@ mesher:
   best_rings:
   - 0.2
   size_weight: 0.5
+  valence_weight: 0.0
   steps_per_quad: 15
   max_steps_extra: 1000
   choose: best

@@ -90,13 +90,13 @@ def test_the_cap_keeps_a_share_of_a2c_samples_and_the_newest_evolved():
     assert cap_samples(table, 40, 0.0, 0)["source"].str.startswith("a2c:").sum() == 0
 
 
-def test_validation_scores_completion_then_shape_times_size_fidelity(start):
+def test_validation_scores_completion_then_shape_times_size_fidelity_and_regularity(start):
     from freemesh.extraction.mesher import mesh_domain
     from freemesh.learn.evolve import validate
 
     policy, _, _ = start
     domain = parse_domain(grid_rectangle(6, 4).tolist(), "rect")
-    n = len(mesh_domain(domain, policy, MesherConfig(choose="first")).quads)
+    n = len(mesh_domain(domain, policy, MesherConfig()).quads)
     exact = validate(policy, [domain], MesherConfig(), reference_counts=[n])
     half = validate(policy, [domain], MesherConfig(), reference_counts=[2 * n])
     assert exact["val_domains_meshed"] == half["val_domains_meshed"] == 1
@@ -105,7 +105,9 @@ def test_validation_scores_completion_then_shape_times_size_fidelity(start):
     def shape(record):  # the score less completion and the first-choice term
         return record["score"] - 1 - 0.25 * record["val_first_choice_rate"]
 
-    assert abs(shape(exact) - exact["val_element_quality"]) < 1e-12
+    regular = exact["val_regular_share"]
+    assert 0.0 < regular <= 1.0
+    assert abs(shape(exact) - exact["val_element_quality"] * regular) < 1e-12
     assert abs(shape(half) - shape(exact) / 2) < 1e-12
     # a domain that is not finished costs a whole point: completion comes first
     assert validate(policy, [domain], MesherConfig())["score"] > 1.0

@@ -168,24 +168,45 @@ def test_stress_polygons_that_once_failed_are_meshed_validly(kind, seed, why):
     assert mesh.meta["attempt"] == 1, why
 
 
+@pytest.mark.parametrize("valence_weight", [0.0, 0.05])
 @pytest.mark.parametrize("name", ["bracket", "plate_hole", "uneven"])
-def test_branch_and_bound_picks_what_testing_every_candidate_picks(name, monkeypatch):
+def test_branch_and_bound_picks_what_testing_every_candidate_picks(
+    name, valence_weight, monkeypatch
+):
     """``choose: best`` tests candidates in order of their quality bound and stops when none can
-    beat the best reward found: the meshes equal those of testing every candidate."""
+    beat the best score found: the meshes equal those of testing every candidate and scoring
+    each by reward x size factor x valence factor."""
     from freemesh.extraction import candidate_kernels
     from freemesh.extraction.policy import load_shipped_policy
 
     domain = load_domain(DOMAINS / f"{name}.json")
     policy = load_shipped_policy()
-    bounded = mesh_domain(domain, policy, MesherConfig(choose="best"))
+    cfg = MesherConfig(choose="best", valence_weight=valence_weight)
+    bounded = mesh_domain(domain, policy, cfg)
     every = candidate_kernels.vertex_candidates
+
+    def valence(a, c):
+        """The valence factor of candidate ``c`` from its rule and other corners."""
+        pts, ids, angles, i, quads, info = a[1], a[2], a[3], a[4], a[12], a[13]
+        n = len(pts)
+        before, after = candidate_kernels._CHAIN[info[c, 0]]
+        length = before + after + 1
+        pos = [(i - before + j) % n for j in range(length)]
+        pos += [int(np.flatnonzero(ids == o)[0]) if o >= 0 else -1 for o in info[c, 1 : 5 - length]]
+        corner_ids = np.array([ids[p] if p >= 0 else -1 for p in pos], dtype=np.int64)
+        return candidate_kernels.valence_factor(
+            quads[c], corner_ids, np.array(pos, dtype=np.int64), length, angles, a[18], a[19],
+            a[20],
+        )
 
     def test_every_one(*a):
         floor, quads, info, rewards, best_only, target, weight = a[10], *a[12:15], *a[15:18]
-        count = every(*a[:10], np.inf, *a[11:15], False)
-        if best_only:  # the winner by reward x size factor among the valid ones over the floor
+        count = every(*a[:10], np.inf, *a[11:15], False, *a[16:])
+        if best_only:  # the winner by its score among the valid ones over the floor
             score = [
-                rewards[c] * candidate_kernels.size_factor(quads[c], target, weight)
+                rewards[c]
+                * candidate_kernels.size_factor(quads[c], target, weight)
+                * (valence(a, c) if a[20] else 1.0)
                 if info[c, 3] == 0 and rewards[c] >= floor
                 else -1.0
                 for c in range(count)
@@ -197,6 +218,6 @@ def test_branch_and_bound_picks_what_testing_every_candidate_picks(name, monkeyp
         return count
 
     monkeypatch.setattr(candidate_kernels, "vertex_candidates", test_every_one)
-    full = mesh_domain(domain, policy, MesherConfig(choose="best"))
+    full = mesh_domain(domain, policy, cfg)
     np.testing.assert_array_equal(bounded.quads, full.quads)
     np.testing.assert_array_equal(bounded.nodes, full.nodes)

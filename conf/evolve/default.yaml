@@ -14,6 +14,14 @@ a2c_share: 0.25
 warm_start: false
 # learn from the quads of a domain the mesher did not finish
 partial_meshes: false
+# The teacher the samples are extracted from: "cleaned", the mesher's mesh after the
+# topological clean-up and smoothing (``freemesh mesh``'s output: the policy learns from
+# meshes whose nodes were made regular), or "mesher", the mesh as the policy cut it (the
+# paper's, and before issue 9 ours: evolution tripled the policy's singularity).
+teacher: cleaned
+# Learn only from the good elements whose interior nodes all have four neighbours: the
+# policy is shown regular neighbourhoods only. False: every good element (the paper's).
+regular_only: true
 domains:
 - domains/pentagon.json
 - domains/bracket.json

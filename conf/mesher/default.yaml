@@ -33,6 +33,11 @@ best_rings: [0.2]
 # 0.5 measured best on the validation domains (element quality 0.923 -> 0.932, taper
 # 0.092 -> 0.070; refined x6: 0.56-0.77x -> 0.90-0.98x DelQuad's count).
 size_weight: 0.5
+# With ``choose: best``, candidates also compete by ``exp(-valence_weight * d)``, ``d`` the
+# change in the valence defects their corners are headed for
+# (:func:`freemesh.extraction.candidate_kernels.valence_factor`): eq. 18 rewards shape and
+# ignores valence. 0: eq. 18 (and the size factor) alone, the paper's.
+valence_weight: 0.0
 # Step bound: this many steps per expected quad (:func:`expected_quads`), plus
 # ``max_steps_extra``.
 steps_per_quad: 15

@@ -25,10 +25,13 @@ evolve:
   refine: [1]
   random_domains: 0
   max_elements: null
+  teacher: mesher
+  regular_only: false
 mesher:
   fallback: plain
   # eq. 13's unit as the paper has it: the policy's points do not follow a size field.
   size_pull: 0.0
+  valence_weight: 0.0
   cleanup: false
   ladder: [{min_area_fraction: 0.1}]
 evaluate:

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from freemesh.extraction.kernels import nearest_vertices, snap_position
+from freemesh.extraction.kernels import corner_angle, nearest_vertices, snap_position
 from freemesh.extraction.validity_kernels import check_quad, remainder_ok
 from freemesh.geom.compiled import kernel
 from freemesh.geom.quality import quad_quality
@@ -40,9 +40,11 @@ def _propose(
     snap: float,
     quad: np.ndarray,
     corner_ids: np.ndarray,
+    corner_pos: np.ndarray,
 ) -> float:
     """:func:`freemesh.extraction.rules.propose` into ``quad`` and ``corner_ids`` (new points
-    as -1 - j); returns the local size (mean chain edge length)."""
+    as -1 - j), the corners' positions in the loop into ``corner_pos`` (-1: a new point);
+    returns the local size (mean chain edge length)."""
     n = len(pts)
     before, after = _CHAIN[rule, 0], _CHAIN[rule, 1]
     length = before + after + 1
@@ -50,6 +52,9 @@ def _propose(
     for j in range(length):
         quad[j, 0], quad[j, 1] = pts[(start + j) % n, 0], pts[(start + j) % n, 1]
         corner_ids[j] = ids[(start + j) % n]
+        corner_pos[j] = (start + j) % n
+    for j in range(length, 4):
+        corner_pos[j] = -1
     size = 0.0
     for j in range(length - 1):
         size += math.hypot(quad[j + 1, 0] - quad[j, 0], quad[j + 1, 1] - quad[j, 1])
@@ -70,6 +75,7 @@ def _propose(
         if at >= 0:
             quad[length + j, 0], quad[length + j, 1] = pts[at, 0], pts[at, 1]
             corner_ids[length + j] = ids[at]
+            corner_pos[length + j] = at
         else:
             quad[length + j, 0], quad[length + j, 1] = news[j, 0], news[j, 1]
             corner_ids[length + j] = -1 - j
@@ -112,9 +118,12 @@ def vertex_candidates(
     quads: np.ndarray,
     info: np.ndarray,
     rewards: np.ndarray,
-    best_only: bool = False,
-    size_target: float = 0.0,
-    size_weight: float = 0.0,
+    best_only: bool,
+    size_target: float,
+    size_weight: float,
+    incident: np.ndarray,
+    regular: np.ndarray,
+    valence_weight: float,
 ) -> int:
     """The mesher's candidates at vertex ``i`` in its fixed order (module docstring of
     :mod:`freemesh.extraction.mesher`), each proposed, checked (tests 1-5) and scored (eq. 18).
@@ -126,7 +135,8 @@ def vertex_candidates(
     (-1: a new point), reason code (0: valid)]`` and ``rewards[c]``. Evaluation stops after the
     first valid candidate whose reward reaches ``stop_floor`` (give ``inf`` to evaluate all).
     With ``best_only`` the valid candidates whose reward reaches ``stop_floor`` compete by
-    their reward times :func:`size_factor` (``size_target``, ``size_weight``); only the winner
+    their reward times :func:`size_factor` (``size_target``, ``size_weight``) and
+    :func:`valence_factor` (``incident``, ``regular``, ``valence_weight``); only the winner
     is marked valid (code 0), the others not chosen (code 11: untested because their bound was
     below the winner's score, or beaten; reward 0 if untested). Returns the number of
     candidates written.
@@ -136,6 +146,7 @@ def vertex_candidates(
     gx = ox + d * (c * point[0] - s * point[1])
     gy = oy + d * (s * point[0] + c * point[1])
     corner_ids = np.empty(4, dtype=np.int64)
+    corner_pos = np.empty(4, dtype=np.int64)
     rem = np.empty(8)
     # (rule, x, y, second x, second y, has second) of every candidate, in order.
     plan = np.empty((candidate_capacity(len(offsets)), 6))
@@ -183,12 +194,13 @@ def vertex_candidates(
             m += 1
     sizes = np.empty(m)
     bounds = np.empty(m)
+    factors = np.ones(m)
     for k in range(m):
         rule = int(plan[k, 0])
         quad = quads[k]
         sizes[k] = _propose(
             pts, ids, i, rule, plan[k, 1], plan[k, 2], plan[k, 3], plan[k, 4],
-            plan[k, 5] > 0.0, tol[5], quad, corner_ids,
+            plan[k, 5] > 0.0, tol[5], quad, corner_ids, corner_pos,
         )
         length = _CHAIN[rule, 0] + _CHAIN[rule, 1] + 1
         info[k, 0] = rule
@@ -196,12 +208,14 @@ def vertex_candidates(
         info[k, 2] = corner_ids[length + 1] if length < 3 and corner_ids[length + 1] >= 0 else -1
         rewards[k] = 0.0
         if best_only:
+            if valence_weight != 0.0 and length <= n:
+                factors[k] = valence_factor(
+                    quad, corner_ids, corner_pos, length, angles, incident, regular,
+                    valence_weight,
+                )
+            factors[k] *= size_factor(quad, size_target, size_weight)
             # Eq. 18 is at most sqrt(eta_e) (eta_b <= 1): a bound from the quad alone.
-            bounds[k] = (
-                math.sqrt(quad_quality(quad)) * size_factor(quad, size_target, size_weight)
-                if length <= n
-                else -1.0
-            )
+            bounds[k] = math.sqrt(quad_quality(quad)) * factors[k] if length <= n else -1.0
             info[k, 3] = 11
             continue
         info[k, 3] = _test(nodes, pts, ids, angles, i, info[k], quad, sizes[k], tol, rem)
@@ -226,7 +240,7 @@ def vertex_candidates(
             rewards[k] = _reward(quads[k], rem)
             if rewards[k] < stop_floor:
                 continue  # valid but below the floor: not chosen (stays 11)
-            score = rewards[k] * size_factor(quads[k], size_target, size_weight)
+            score = rewards[k] * factors[k]
             if score > best_s or (score == best_s and k < best_k):
                 best_s, best_k = score, k
         if best_k < m:
@@ -250,6 +264,45 @@ def size_factor(quad: np.ndarray, target: float, weight: float) -> float:
     if length <= 0.0:
         return 0.0
     return (min(length, target) / max(length, target)) ** weight
+
+
+@kernel
+def valence_factor(
+    quad: np.ndarray,
+    corner_ids: np.ndarray,
+    corner_pos: np.ndarray,
+    length: int,
+    angles: np.ndarray,
+    incident: np.ndarray,
+    regular: np.ndarray,
+    weight: float,
+) -> float:
+    """``exp(-weight * d)``, ``d`` the change the quad makes to the valence defects its existing
+    corners are headed for: how far from regular the nodes it creates or closes end up.
+
+    A front node with ``k`` incident elements and front angle ``theta`` is headed for ``k +
+    round(theta / 90°)`` elements; regular is ``regular[node]`` (4 inside). The quad closes its
+    chain's inner corners (they end with ``k + 1``) and adds one element to the others, whose
+    angle shrinks by the quad's corner there: ``d`` sums ``|after - regular| - |before -
+    regular|`` over the existing corners (new points, headed for 1 + round((360° - corner) /
+    90°) = 4 for any corner of 45°-135°, are left out). Paving's row-end and corner rules in
+    one number.
+    """
+    quarter = 0.5 * math.pi
+    d = 0.0
+    for j in range(4):
+        node, p = corner_ids[j], corner_pos[j]
+        if node < 0 or p < 0:
+            continue
+        k, want, theta = incident[node], regular[node], angles[p]
+        before = abs(k + math.floor(theta / quarter + 0.5) - want)
+        if 0 < j < length - 1:
+            after = abs(k + 1 - want)
+        else:
+            left = max(theta - corner_angle(quad, j), 0.0)
+            after = abs(k + 1 + math.floor(left / quarter + 0.5) - want)
+        d += after - before
+    return math.exp(-weight * d)
 
 
 @kernel

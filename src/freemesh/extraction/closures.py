@@ -268,7 +268,7 @@ def quadrangulate_into_front(front: Front, k: int, tol: Tolerances) -> int:
     except (ValueError, RuntimeError):  # a corner too sharp, or no mesh found
         return 0
     ids = np.concatenate([lp.ids, [front.add_node(p) for p in new_points]]).astype(np.int64)
-    front.elements.extend(tuple(int(x) for x in ids[q]) for q in quads)
+    front.add_elements([tuple(int(x) for x in ids[q]) for q in quads])
     del front.loops[k]
     front.history.clear()
     return len(quads)

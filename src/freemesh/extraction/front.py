@@ -99,6 +99,22 @@ class Front:
     #: in ``_joined_loops`` (:meth:`joined`).
     _joined_loops: list = field(default_factory=list, repr=False, compare=False)
     _joined: tuple = field(default=(), repr=False, compare=False)
+    #: Per node: elements incident so far, and how many a regular node has (4 inside; at a
+    #: boundary node ``max(1, round(angle / 90°))`` of the domain's angle there): what the
+    #: mesher's valence term (:func:`freemesh.extraction.candidate_kernels.valence_factor`)
+    #: reads. Kept by :meth:`cut`, :meth:`undo`, :meth:`absorb` and :meth:`add_elements`.
+    incident: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64), repr=False)
+    regular: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64), repr=False)
+
+    def __post_init__(self) -> None:
+        cap = len(self._nodes)
+        if len(self.regular) < cap:
+            regular = np.full(cap, 4, dtype=np.int64)
+            regular[: len(self.regular)] = self.regular
+            self.regular = regular
+        self.incident = np.zeros(cap, dtype=np.int64)
+        if self.elements:
+            np.add.at(self.incident, np.asarray(self.elements, dtype=np.int64).reshape(-1), 1)
 
     # ------------------------------------------------------------------ construction
 
@@ -111,7 +127,16 @@ class Front:
         for r in rings:
             ids.append(np.arange(start, start + len(r)))
             start += len(r)
-        front = cls(_nodes=nodes.copy(), n_nodes=len(nodes), loops=[], n_boundary_nodes=len(nodes))
+        regular = np.concatenate(
+            [np.maximum(1, np.floor(kernels.loop_angles(r) / (0.5 * math.pi) + 0.5)) for r in rings]
+        ).astype(np.int64)
+        front = cls(
+            _nodes=nodes.copy(),
+            n_nodes=len(nodes),
+            loops=[],
+            n_boundary_nodes=len(nodes),
+            regular=regular,
+        )
         if bridge and len(ids) > 1:
             merged = bridge_holes(front, ids[0], ids[1:])
             front.loops = [Loop(merged, front._nodes)]
@@ -130,6 +155,7 @@ class Front:
             loops=[],
             elements=list(self.elements),
             n_boundary_nodes=self.n_boundary_nodes,
+            regular=self.regular.copy(),
         )
         # The copy starts without history: undo does not reach past it.
         new.loops = [Loop(lp.ids, new._nodes) for lp in self.loops]
@@ -148,6 +174,9 @@ class Front:
             grown = np.empty((max(16, 2 * len(self._nodes)), 2))
             grown[: self.n_nodes] = self._nodes[: self.n_nodes]
             self._nodes = grown
+            extra = len(grown) - len(self.incident)
+            self.incident = np.concatenate([self.incident, np.zeros(extra, np.int64)])
+            self.regular = np.concatenate([self.regular, np.full(extra, 4, np.int64)])
         self._nodes[self.n_nodes] = p
         self.n_nodes += 1
         return self.n_nodes - 1
@@ -308,6 +337,7 @@ class Front:
         ]
         existing = [isinstance(o, int | np.integer) for o in others]
         self.elements.append((*chain, *other_ids))
+        self.incident[list(self.elements[-1])] += 1
         new_loops = self.remaining_loops(v, chain_before, chain_after, other_ids, existing)
         old = self.loops[k]
         self.history.append((k, old, len(new_loops), existing.count(False)))
@@ -355,6 +385,7 @@ class Front:
                 return False
             rest = [ids[(first + m + t) % n] for t in range(n - m + 1)]  # end ... start
             self.loops[k] = Loop(np.asarray(rest + inner, dtype=np.int64), self._nodes)
+            self.incident[list(quad)] -= 1
             del self.elements[element]
             self.history.clear()
             return True
@@ -368,7 +399,15 @@ class Front:
         k, old, made, fresh = self.history.pop()
         self.loops[k : k + made] = [old]
         self.n_nodes -= fresh
-        return self.elements.pop()
+        quad = self.elements.pop()
+        self.incident[list(quad)] -= 1
+        return quad
+
+    def add_elements(self, quads: list[tuple[int, int, int, int]]) -> None:
+        """Append finished quads (a closure's or quadrangulation's); loops are the caller's."""
+        self.elements.extend(quads)
+        if quads:
+            np.add.at(self.incident, np.asarray(quads, dtype=np.int64).reshape(-1), 1)
 
     def chain_ids(self, v: Vertex, chain_before: int, chain_after: int) -> list[int]:
         k, i = v

@@ -30,13 +30,13 @@ def loop_angles(pts: np.ndarray) -> np.ndarray:
     n = len(pts)
     out = np.empty(n)
     for i in range(n):
-        out[i] = _angle_at(pts, i)
+        out[i] = corner_angle(pts, i)
     return out
 
 
 @kernel
-def _angle_at(pts: np.ndarray, i: int) -> float:
-    """The interior angle at vertex ``i`` (:func:`loop_angles`)."""
+def corner_angle(pts: np.ndarray, i: int) -> float:
+    """The interior angle at vertex ``i`` of a CCW loop or quad (:func:`loop_angles`)."""
     n = len(pts)
     j, h = (i + 1) % n, (i - 1) % n
     nx, ny = pts[j, 0] - pts[i, 0], pts[j, 1] - pts[i, 1]
@@ -57,7 +57,7 @@ def spliced_angles(pts: np.ndarray, old_angles: np.ndarray, first: int, m: int) 
         out[t] = old_angles[(first + t) % n_old]
     for t in range(n):
         if t == 0 or t >= m - 1:
-            out[t] = _angle_at(pts, t)
+            out[t] = corner_angle(pts, t)
     return out
 
 

@@ -67,6 +67,9 @@ def at_vertex(
         best_only,
         target,
         cfg.size_weight,
+        front.incident,
+        front.regular,
+        cfg.valence_weight,
     )
     stats.checks += count
     if cfg.choose == "best" and not banned:

@@ -32,10 +32,12 @@ import numpy as np
 import pandas as pd
 
 from freemesh.errors import MeshingError
+from freemesh.extraction.attempts import cleaned
 from freemesh.extraction.mesher import MesherConfig, mesh_domain
 from freemesh.extraction.policy import MLPPolicy
 from freemesh.geom.domain import Domain, parse_domain
 from freemesh.geom.generate import KINDS, random_domain, refine
+from freemesh.geom.mesh import Mesh, boundary_node_mask, node_valence
 from freemesh.geom.quality import element_quality
 from freemesh.geom.sizefield import SizeField, pulled_unit
 from freemesh.io.domain_files import load_domain
@@ -56,6 +58,14 @@ class EvolveConfig:
     a2c_share: float = 0.25
     warm_start: bool = False  #: continue training the previous round's network
     partial_meshes: bool = False  #: learn from the quads of a domain the mesher did not finish
+    #: The teacher the samples are extracted from: "cleaned", the mesher's mesh after the
+    #: topological clean-up and smoothing (``freemesh mesh``'s output: the policy learns from
+    #: meshes whose nodes were made regular), or "mesher", the mesh as the policy cut it (the
+    #: paper's, and before issue 9 ours: evolution tripled the policy's singularity).
+    teacher: Literal["mesher", "cleaned"] = "cleaned"
+    #: Learn only from the good elements whose interior nodes all have four neighbours: the
+    #: policy is shown regular neighbourhoods only. False: every good element (the paper's).
+    regular_only: bool = True
     domains: tuple[str, ...] = EVOLUTION_DOMAINS
     #: Each evolution domain is also meshed with its boundary segments split in this many parts:
     #: the same shapes with more layers of elements, so the policy carries over to any size.
@@ -94,20 +104,22 @@ def validate(
     mesher: MesherConfig,
     reference_counts: list[int] | None = None,
 ) -> dict:
-    """How a policy meshes held-out domains by itself (the mesher's fast ``first`` mode).
+    """How a policy meshes held-out domains by itself: ``mesher`` as ``freemesh mesh
+    --no-cleanup`` would use it.
 
     ``score`` orders policies: domains finished first; then, averaged over them, the element
     quality times the size fidelity ``min(r, 1/r)`` of the quad count against
     ``reference_counts`` (the element count a size-following mesher makes on the same boundary,
     Gmsh DelQuad in the pipeline; 1 without references) — a policy that lets elements grow
-    towards the interior, or shrink, loses; then a quarter of the share of steps where the
-    policy's own first proposal was taken.
+    towards the interior, or shrink, loses — times the share of interior nodes that are
+    regular (:func:`regular_share`: singularity counts); then a quarter of the share of steps
+    where the policy's own first proposal was taken.
     """
     refs = reference_counts or [0] * len(domains)
-    done, first, steps, quality, fidelity = 0, 0, 0, [], []
+    done, first, steps, quality, fidelity, regular = 0, 0, 0, [], [], []
     for domain, ref in zip(domains, refs, strict=True):
         try:
-            mesh = mesh_domain(domain, policy, replace(mesher, choose="first"))
+            mesh = mesh_domain(domain, policy, mesher)
         except MeshingError:
             continue
         done += 1
@@ -116,16 +128,18 @@ def validate(
         quality.append(float(element_quality(mesh.quad_points()).mean()))
         ratio = len(mesh.quads) / ref if ref else 1.0
         fidelity.append(min(ratio, 1.0 / ratio))
+        regular.append(regular_share(mesh))
     rate = first / max(steps, 1)
     mean_q = float(np.mean(quality)) if quality else 0.0
     mean_f = float(np.mean(fidelity)) if fidelity else 0.0
-    shape = float(np.mean(np.multiply(quality, fidelity))) if quality else 0.0
+    shape = float(np.mean(np.multiply(quality, fidelity) * regular)) if quality else 0.0
     return {
         "val_domains_meshed": done,
         "val_domains": len(domains),
         "val_first_choice_rate": rate,
         "val_element_quality": mean_q,
         "val_size_fidelity": mean_f,
+        "val_regular_share": float(np.mean(regular)) if regular else 0.0,
         "score": done + shape + 0.25 * rate,
     }
 
@@ -148,17 +162,41 @@ def cap_samples(samples: pd.DataFrame, cap: int, a2c_share: float, seed: int) ->
 
 
 def _chosen_elements(meshed: list, threshold: float, cfg: EvolveConfig, round_index: int):
-    """Per mesh, the elements to extract from: all (None), or a seeded choice of at most
-    ``cfg.max_elements`` good elements over all meshes of the round."""
-    good = [np.flatnonzero(q > threshold) for _, _, q in meshed]
+    """Per mesh, the elements to extract from: all (None), or the good ones (regular ones with
+    ``cfg.regular_only``), a seeded choice of at most ``cfg.max_elements`` of them over all
+    meshes of the round."""
+    good = [
+        np.flatnonzero((q > threshold) & (regular_elements(m) if cfg.regular_only else True))
+        for _, m, q in meshed
+    ]
     total = sum(len(g) for g in good)
     if cfg.max_elements is None or total <= cfg.max_elements:
-        return [None] * len(meshed)
+        return good if cfg.regular_only else [None] * len(meshed)
     rng = np.random.default_rng([cfg.random_seed, round_index])
     pick = np.sort(rng.choice(total, size=cfg.max_elements, replace=False))
     starts = np.cumsum([0] + [len(g) for g in good])
     bounds = zip(good, starts[:-1], starts[1:], strict=True)
     return [g[pick[(pick >= a) & (pick < b)] - a] for g, a, b in bounds]
+
+
+def regular_share(mesh: Mesh) -> float:
+    """The share of interior nodes with four neighbours (1 - singularity / interior nodes)."""
+    n = len(mesh.nodes)
+    interior = ~boundary_node_mask(n, mesh.quads, mesh.triangles)
+    interior &= np.bincount(mesh.quads.reshape(-1), minlength=n) > 0
+    if not interior.any():
+        return 1.0
+    return float(np.mean(node_valence(n, mesh.quads, mesh.triangles)[interior] == 4))
+
+
+def regular_elements(mesh: Mesh) -> np.ndarray:
+    """Per quad: whether every interior node of it has four neighbours (the singularity
+    metric's regular); boundary nodes count as regular."""
+    n = len(mesh.nodes)
+    ok = (node_valence(n, mesh.quads, mesh.triangles) == 4) | boundary_node_mask(
+        n, mesh.quads, mesh.triangles
+    )
+    return ok[mesh.quads].all(axis=1) if len(mesh.quads) else np.zeros(0, bool)
 
 
 def _mesher_unit(domain: Domain, pull: float) -> Callable[[np.ndarray, float], float] | None:
@@ -202,6 +240,9 @@ def evolve_round(
             if not (cfg.partial_meshes and exc.partial is not None and len(exc.partial.quads)):
                 continue
             mesh = exc.partial
+        else:
+            if cfg.teacher == "cleaned":
+                mesh = cleaned(mesh)
         q = element_quality(mesh.quad_points())
         total += len(q)
         valid += int(np.count_nonzero(q > extraction.threshold))
