@@ -116,7 +116,7 @@ mesher:
   best_rings:
   - 0.2
   size_weight: 0.5
-  valence_weight: 0.0
+  valence_weight: 0.03
   steps_per_quad: 15
   max_steps_extra: 1000
   choose: best
@@ -158,6 +158,18 @@ evaluate:
   - domains/val_bracket_holes.json
   - domains/val_cross.json
   - domains/val_annulus_fine.json
+  - domains/test_gear_fine.json
+  - domains/test_manifold.json
+  - domains/test_serpentine.json
+  - domains/test_graded_l.json
+  - domains/test_clustered_hex.json
+  - domains/test_needle_wedge.json
+  - domains/test_thin_strip.json
+  - domains/test_curved_strip.json
+  - domains/test_keyhole.json
+  - domains/test_star_holes.json
+  - domains/test_tee.json
+  - domains/test_notched_plate.json
   paper_domains: true
   paper_subset: null
   baselines:

@@ -7,6 +7,7 @@ every boundary segment is close to that length (or, for "uneven", deliberately n
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from pathlib import Path
@@ -244,6 +245,129 @@ DOMAINS.update(
         "val_annulus_fine": {
             "outer": circle(0, 0, 8.0, 96, clockwise=False),
             "holes": [circle(1.0, 0.5, 3.0, 40)],
+        },
+    }
+)
+
+
+def arc(cx, cy, r, a0, a1, n):
+    """``n`` segments along the arc from angle ``a0`` to ``a1`` (degrees), start included, end
+    not (the next piece starts there)."""
+    return [
+        [
+            round(cx + r * math.cos(math.radians(a0 + (a1 - a0) * k / n)), 9),
+            round(cy + r * math.sin(math.radians(a0 + (a1 - a0) * k / n)), 9),
+        ]
+        for k in range(n)
+    ]
+
+
+def clustered(corners, counts):
+    """Like :func:`polyline` with ``counts`` segments per edge, clustered towards both corners of
+    every edge by a cosine law (the segment next to a corner is about a tenth of the middle
+    one): very uneven spacing with corners kept."""
+    pts = []
+    n = len(corners)
+    for i, (ax, ay) in enumerate(corners):
+        bx, by = corners[(i + 1) % n]
+        for t in range(counts[i]):
+            s = 0.5 * (1 - math.cos(math.pi * t / counts[i]))
+            pts.append([round(ax + (bx - ax) * s, 9), round(ay + (by - ay) * s, 9)])
+    return pts
+
+
+def path(points, step):
+    """Points along the open polyline ``points`` about ``step`` apart, its last point left out
+    (the next piece of the boundary starts there)."""
+    out = []
+    for (ax, ay), (bx, by) in itertools.pairwise(points):
+        k = max(1, round(math.hypot(bx - ax, by - ay) / step))
+        for t in range(k):
+            out.append([round(ax + (bx - ax) * t / k, 9), round(ay + (by - ay) * t / k, 9)])
+    return out
+
+
+# Test domains: never meshed in training or evolution and not used to choose the round that
+# ships (issue 9), only evaluated: holes, narrow channels, gear teeth, graded and very uneven
+# spacing, sharp wedges, long thin strips, curved strips.
+DOMAINS.update(
+    {
+        "test_gear_fine": {"outer": gear(18, 7.0, 8.2, 0.3)},
+        "test_manifold": {
+            "outer": polyline([(0, 0), (24, 0), (24, 10), (0, 10)], 0.5),
+            "holes": [
+                circle(3, 5, 1.8, 22),
+                circle(8.5, 3, 1.0, 14),
+                circle(8.5, 7.2, 1.2, 16),
+                circle(14, 5, 2.4, 30),
+                circle(20, 5, 1.5, 18),
+            ],
+        },
+        "test_serpentine": {
+            "outer": polyline(
+                [
+                    (0, 0),
+                    (12, 0),
+                    (12, 5),
+                    (2, 5),
+                    (2, 6),
+                    (12, 6),
+                    (12, 11),
+                    (0, 11),
+                    (0, 10),
+                    (11, 10),
+                    (11, 7),
+                    (1, 7),
+                    (1, 4),
+                    (11, 4),
+                    (11, 1),
+                    (0, 1),
+                ],
+                0.25,
+            )
+        },
+        "test_graded_l": {
+            "outer": graded([(0, 0), (20, 0), (20, 6), (6, 6), (6, 20), (0, 20)], 0.2, 2.3)
+        },
+        "test_clustered_hex": {
+            "outer": clustered(
+                [(4, 0), (12, 0), (16, 6), (12, 12), (4, 12), (0, 6)], [16, 14, 14, 16, 14, 14]
+            )
+        },
+        "test_needle_wedge": {"outer": polyline([(0, 0), (16, 1.2), (16, 3.6), (0, 0.2)], 0.4)},
+        "test_thin_strip": {"outer": polyline([(0, 0), (40, 0), (40, 1), (0, 1)], 0.25)},
+        "test_curved_strip": {
+            "outer": arc(0, 0, 10, 0, 150, 78)
+            + path([(-8.660254038, 5.0), (-7.361215932, 4.25)], 0.35)
+            + arc(0, 0, 8.5, 150, 0, 66)
+            + path([(8.5, 0.0), (10.0, 0.0)], 0.35)
+        },
+        "test_keyhole": {
+            "outer": arc(0, 0, 4, -70, 250, 65)
+            + path(
+                [
+                    (-1.368080573, -3.758770483),
+                    (-1.368080573, -9),
+                    (1.368080573, -9),
+                    (1.368080573, -3.758770483),
+                ],
+                0.4,
+            )
+        },
+        "test_star_holes": {
+            "outer": star(120, 8.0, 0.18, seed=23),
+            "holes": [circle(-3, 0.5, 1.4, 16), circle(3, -0.5, 1.8, 20)],
+        },
+        "test_tee": {
+            "outer": polyline(
+                [(0, 8), (0, 6), (5.4, 6), (5.4, 0), (6.6, 0), (6.6, 6), (12, 6), (12, 8)], 0.3
+            )
+        },
+        "test_notched_plate": {
+            "outer": polyline(
+                [(0, 0), (10, 0), (10, 4), (6, 4.6), (10, 5.2), (10, 10), (0, 10)], 0.45
+            ),
+            "holes": [circle(3.5, 6.5, 1.5, 20)],
         },
     }
 )

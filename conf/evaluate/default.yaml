@@ -1,6 +1,6 @@
 # The defaults of freemesh.assess.evaluation.EvalConfig, written by
 # `python -m freemesh.pipeline.config --write-conf`: change them there, not here.
-# The project's held-out domains (never trained or evolved on).
+# The project's held-out domains (never trained or evolved on): validation and test.
 domains:
 - domains/val_blob.json
 - domains/val_kite.json
@@ -16,6 +16,18 @@ domains:
 - domains/val_bracket_holes.json
 - domains/val_cross.json
 - domains/val_annulus_fine.json
+- domains/test_gear_fine.json
+- domains/test_manifold.json
+- domains/test_serpentine.json
+- domains/test_graded_l.json
+- domains/test_clustered_hex.json
+- domains/test_needle_wedge.json
+- domains/test_thin_strip.json
+- domains/test_curved_strip.json
+- domains/test_keyhole.json
+- domains/test_star_holes.json
+- domains/test_tee.json
+- domains/test_notched_plate.json
 # Add the paper's D1-D10 when ``../shared/benchmarks/paper_domains`` exists ...
 paper_domains: true
 # ... or only these of them, e.g. [D1, D2, D3] for Tables 7 and 8.

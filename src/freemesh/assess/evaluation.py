@@ -29,7 +29,7 @@ from freemesh.extraction.attempts import cleaned, mesh_until_done
 from freemesh.extraction.mesher import MesherConfig
 from freemesh.geom.mesh import Mesh
 from freemesh.io.domain_files import load_domain
-from freemesh.io.project_domains import VALIDATION_DOMAINS
+from freemesh.io.project_domains import TEST_DOMAINS, VALIDATION_DOMAINS
 
 #: Whether a higher value is better, per metric (stretch as Verdict defines it).
 HIGHER_IS_BETTER = {
@@ -47,8 +47,8 @@ SEVEN = list(HIGHER_IS_BETTER)
 
 @dataclass(frozen=True)
 class EvalConfig:
-    #: The project's held-out domains (never trained or evolved on).
-    domains: tuple[str, ...] = VALIDATION_DOMAINS
+    #: The project's held-out domains (never trained or evolved on): validation and test.
+    domains: tuple[str, ...] = VALIDATION_DOMAINS + TEST_DOMAINS
     #: Add the paper's D1-D10 when ``../shared/benchmarks/paper_domains`` exists ...
     paper_domains: bool = True
     #: ... or only these of them, e.g. [D1, D2, D3] for Tables 7 and 8.

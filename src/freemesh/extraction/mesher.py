@@ -110,8 +110,11 @@ class MesherConfig:
     #: With ``choose: best``, candidates also compete by ``exp(-valence_weight * d)``, ``d`` the
     #: change in the valence defects their corners are headed for
     #: (:func:`freemesh.extraction.candidate_kernels.valence_factor`): eq. 18 rewards shape and
-    #: ignores valence. 0: eq. 18 (and the size factor) alone, the paper's.
-    valence_weight: float = 0.0
+    #: ignores valence. 0: eq. 18 (and the size factor) alone, the paper's. 0.03 measured best
+    #: on the validation domains with the issue-8 policy (policy alone: singularity 46.4 ->
+    #: 42.8, element quality 0.929 either way, worst scaled Jacobian 0.40 -> 0.30; 0.1: 43.6
+    #: and quality 0.926; 0.5: 51.7 and 0.916 — a defect then outweighs any shape).
+    valence_weight: float = 0.03
     #: Step bound: this many steps per expected quad (:func:`expected_quads`), plus
     #: ``max_steps_extra``.
     steps_per_quad: int = 15

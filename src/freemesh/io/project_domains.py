@@ -2,7 +2,8 @@
 
 Paths are relative to the repository root, as the pipeline's stages run there. Training and
 evolution domains are meshed to make samples; the validation domains (``val_*``) never are:
-they choose the round that ships and are the project's part of the evaluation.
+they choose the round that ships. The test domains (``test_*``) are neither sampled from nor
+used to choose: with the validation domains they are the project's part of the evaluation.
 """
 
 from __future__ import annotations
@@ -48,6 +49,28 @@ VALIDATION_DOMAINS = tuple(
         "bracket_holes",
         "cross",
         "annulus_fine",
+    )
+)
+
+#: Test domains (``test_*``, issue 9): never sampled from and not used to choose the round
+#: that ships, only evaluated: gear teeth, many holes, a narrow serpentine channel, graded and
+#: cosine-clustered spacing, a needle wedge, long thin and curved strips, a keyhole, a star with
+#: holes, a tee with a narrow stem, a notched plate with a hole.
+TEST_DOMAINS = tuple(
+    f"domains/test_{name}.json"
+    for name in (
+        "gear_fine",
+        "manifold",
+        "serpentine",
+        "graded_l",
+        "clustered_hex",
+        "needle_wedge",
+        "thin_strip",
+        "curved_strip",
+        "keyhole",
+        "star_holes",
+        "tee",
+        "notched_plate",
     )
 )
 
