@@ -1,13 +1,15 @@
-"""Solution accuracy on the paper's D1-D10: FreeMesh against Gmsh, same boundaries.
+"""Solution accuracy: FreeMesh against Gmsh on the same boundaries (D1-D10 by default).
 
 Each mesh solves the Poisson problem of :mod:`freemesh.assess.fe_accuracy` (bilinear quads,
-scikit-fem); the relative L2 and H1 errors are printed per domain with the node counts, and
-their means. FreeMesh meshes as ``freemesh mesh`` does (shipped policy, ladder, clean-up); Gmsh
-DelQuad keeps the same boundary, and its mesh is used only when it is all-quad (it leaves
-triangles on some domains: those rows say so). Errors depend on the node count: compare them
-beside it (a mesh with fewer nodes is expected to have larger errors).
+scikit-fem); per domain the node count and the relative L2 and H1 errors of four meshes:
+FreeMesh as ``freemesh mesh`` makes it (shipped policy, ladder, clean-up) and Gmsh DelQuad on the
+same boundary (blank where it leaves triangles); then the all-quad pair on the boundary split
+in two, FreeMesh (``refine(domain, 2)``) against DelQuad subdivided to all quads
+(``gmsh-fullquad``: the same boundary nodes). Means over the domains where both of a pair
+solved, and the H1 ratio. Errors fall with the node count (about as nodes^-1/2): read them beside
+it.
 
-    python benchmarks/fe_accuracy.py [--domains D1 ... D10]
+    python benchmarks/fe_accuracy.py [--domains D1 ... D10 | path/to/domain.json ...]
 """
 
 from __future__ import annotations
@@ -16,48 +18,62 @@ import argparse
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from freemesh.assess.baselines import gmsh_quad_mesh, load_as_given
 from freemesh.assess.fe_accuracy import poisson_errors
 from freemesh.extraction.attempts import mesh_until_done
 from freemesh.extraction.policy import load_shipped_policy
+from freemesh.geom.generate import refine
 from freemesh.io.domain_files import load_domain
 
 PAPER = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "paper_domains"
+PAIRS = (("FreeMesh", "DelQuad"), ("FreeMesh x2", "Gmsh all-quad"))
+
+
+def _path(name: str) -> Path:
+    return Path(name) if name.endswith(".json") else PAPER / f"{name}.json"
+
+
+def row(path: Path, policy) -> dict:
+    meshes = {
+        "FreeMesh": mesh_until_done(load_domain(path), policy),
+        "DelQuad": gmsh_quad_mesh(load_as_given(path), "delquad"),
+        "FreeMesh x2": mesh_until_done(refine(load_domain(path), 2), policy),
+        "Gmsh all-quad": gmsh_quad_mesh(load_as_given(path), "fullquad"),
+    }
+    out = {"domain": path.stem}
+    for label, mesh in meshes.items():
+        fe = poisson_errors(mesh) if not len(mesh.triangles) else None
+        out[f"{label} nodes"] = fe.nodes if fe else np.nan
+        out[f"{label} L2"] = fe.l2_error if fe else np.nan
+        out[f"{label} H1"] = fe.h1_error if fe else np.nan
+    return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--domains", nargs="+", default=[f"D{i}" for i in range(1, 11)])
     args = ap.parse_args()
-    if not PAPER.is_dir():
-        raise SystemExit(f"error: the paper's domains are not at {PAPER}")
+    paths = [_path(d) for d in args.domains]
+    missing = [str(p) for p in paths if not p.is_file()]
+    if missing:
+        raise SystemExit(f"error: no such domain file: {', '.join(missing)}")
     policy = load_shipped_policy()
-    print(f"{'domain':8} {'FM nodes':>8} {'FM L2':>9} {'FM H1':>9} {'DQ nodes':>8} {'DQ L2':>9} "
-          f"{'DQ H1':>9}")  # fmt: skip
-    fm_all, dq_all = [], []
-    for name in args.domains:
-        path = PAPER / f"{name}.json"
-        fm = poisson_errors(mesh_until_done(load_domain(path), policy))
-        fm_all.append(fm)
-        dq_mesh = gmsh_quad_mesh(load_as_given(path), "delquad")
-        if len(dq_mesh.triangles):
-            print(f"{name:8} {fm.nodes:8d} {fm.l2_error:9.2e} {fm.h1_error:9.2e} "
-                  f"{'(DelQuad left ' + str(len(dq_mesh.triangles)) + ' triangles)':>28}")
+    table = pd.DataFrame([row(p, policy) for p in paths]).set_index("domain")
+    cols = [c for c in table.columns if not c.endswith(" L2")]
+    print(table[cols].to_string(float_format=lambda v: f"{v:.4g}"))
+    for a, b in PAIRS:
+        both = table[[f"{a} H1", f"{b} H1"]].dropna().index
+        if not len(both):
             continue
-        dq = poisson_errors(dq_mesh)
-        dq_all.append((fm, dq))
-        print(f"{name:8} {fm.nodes:8d} {fm.l2_error:9.2e} {fm.h1_error:9.2e} {dq.nodes:8d} "
-              f"{dq.l2_error:9.2e} {dq.h1_error:9.2e}")  # fmt: skip
-    print(f"mean over all: FreeMesh L2 {np.mean([r.l2_error for r in fm_all]):.2e}, "
-          f"H1 {np.mean([r.h1_error for r in fm_all]):.2e}")
-    if dq_all:
-        f, d = zip(*dq_all, strict=True)
-        print(f"mean over the {len(dq_all)} domains DelQuad meshed all-quad: "
-              f"FreeMesh L2 {np.mean([r.l2_error for r in f]):.2e} H1 "
-              f"{np.mean([r.h1_error for r in f]):.2e} ({np.mean([r.nodes for r in f]):.0f} "
-              f"nodes); DelQuad L2 {np.mean([r.l2_error for r in d]):.2e} H1 "
-              f"{np.mean([r.h1_error for r in d]):.2e} ({np.mean([r.nodes for r in d]):.0f} nodes)")
+        t = table.loc[both]
+        print(
+            f"{a} against {b} on {len(both)} domains: nodes {t[f'{a} nodes'].mean():.0f} / "
+            f"{t[f'{b} nodes'].mean():.0f}, L2 {t[f'{a} L2'].mean():.4g} / "
+            f"{t[f'{b} L2'].mean():.4g}, H1 {t[f'{a} H1'].mean():.4g} / {t[f'{b} H1'].mean():.4g} "
+            f"(ratio {t[f'{a} H1'].mean() / t[f'{b} H1'].mean():.3f})"
+        )
 
 
 if __name__ == "__main__":

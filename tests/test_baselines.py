@@ -213,3 +213,25 @@ def test_paper_averages_match_the_reference_gmsh_runs(method: str) -> None:
     for key, ref in REFERENCE[method].items():
         mean = float(np.mean([r[key] for r in rows]))
         assert mean == pytest.approx(ref, rel=0.02), key
+
+
+@pytest.mark.parametrize("which", ["rectangle", "holed"])
+def test_fullquad_is_all_quad_on_the_boundary_split_in_two(which: str) -> None:
+    """Subdivided DelQuad: all quads, CCW, the area exact, the given boundary points still the
+    first nodes, and every boundary segment's midpoint a node (the boundary of
+    :func:`freemesh.geom.generate.refine` with factor 2)."""
+    from freemesh.geom.generate import refine
+    from freemesh.geom.mesh import boundary_node_mask
+
+    domain = rectangle_domain() if which == "rectangle" else holed_domain()
+    mesh = gmsh_quad_mesh(domain, "fullquad")
+    assert len(mesh.triangles) == 0 and len(mesh.quads) > 0
+    assert (polygon_areas(mesh.quad_points()) > 0).all()
+    assert abs(polygon_areas(mesh.quad_points()).sum() - domain.area) < 1e-9
+    n = len(domain.boundary_points)
+    assert np.array_equal(mesh.nodes[:n], domain.boundary_points)
+    on_boundary = mesh.nodes[boundary_node_mask(len(mesh.nodes), mesh.quads, mesh.triangles)]
+    split = refine(domain, 2).boundary_points
+    assert len(on_boundary) == len(split)
+    nearest = np.linalg.norm(on_boundary[:, None] - split[None], axis=2).min(axis=0)
+    assert nearest.max() < 1e-9

@@ -30,6 +30,8 @@ def test_rows_per_method_with_the_policy_figures(tmp_path):
         "gmsh-blossom",
         "gmsh-delquad",
         "gmsh-delquad-same",
+        "freemesh-x2",
+        "gmsh-fullquad",
     }
     fm = rows[rows["method"] == "freemesh"].iloc[0]
     assert fm["ok"] and fm["all_quad"] and fm["boundary_nodes_kept"]
@@ -46,6 +48,13 @@ def test_rows_per_method_with_the_policy_figures(tmp_path):
         assert np.isfinite(row.fe_h1_error) == bool(row.all_quad), row.method
     assert 0.0 < fm["fe_l2_error"] < fm["fe_h1_error"] < 1.0
     assert "Solution accuracy" in text
+    # The all-quad pair: both on the 6 x 4 rectangle's boundary split in two (24 x 2 nodes
+    # there), both all-quad, each with its node count; the report compares them.
+    x2, gf = (rows[rows["method"] == m].iloc[0] for m in ("freemesh-x2", "gmsh-fullquad"))
+    assert x2["all_quad"] and gf["all_quad"] and x2["boundary_nodes_kept"]
+    assert x2["fe_nodes"] == meshes[("rect", "freemesh-x2")].nodes.shape[0]
+    assert x2["fe_nodes"] > fm["fe_nodes"] and gf["fe_nodes"] > fm["fe_nodes"]
+    assert "FreeMesh x2 against Gmsh all-quad on the 1 domains both solved" in text
     off = evaluate_domains([_domain(tmp_path)], GeometricPolicy(), EvalConfig(fe_accuracy=False))[0]
     assert off["fe_h1_error"].isna().all()
 

@@ -4,14 +4,23 @@ Both methods triangulate and then recombine triangles into quads with Blossom
 (``Mesh.RecombinationAlgorithm=1``); they differ in the triangulator:
 
 * ``"blossom"`` (GB): Delaunay, ``Mesh.Algorithm=5``;
-* ``"delquad"`` (GD): Frontal-Delaunay for quads, ``Mesh.Algorithm=8``.
+* ``"delquad"`` (GD): Frontal-Delaunay for quads, ``Mesh.Algorithm=8``;
+* ``"fullquad"`` (GF): DelQuad made all-quad by Gmsh's subdivision (``Mesh.SubdivisionAlgorithm
+  =1``: every quad into four, every triangle into three). Every boundary segment gets its
+  midpoint — on the polygon, so the domain is exactly the same — and the boundary points stay
+  nodes; the elements have half the boundary's size. It is the all-quad rival of the FE check
+  (:mod:`freemesh.assess.fe_accuracy`), beside FreeMesh on the boundary split in two (the same
+  boundary nodes, :func:`freemesh.geom.generate.refine`): DelQuad leaves triangles on some
+  domains. (Gmsh's full-quad recombination, ``Mesh.RecombinationAlgorithm=2/3``, would mesh at
+  twice the size first, but needs every curve's 1D mesh divisible by two: a boundary kept
+  point for point has one element per curve.)
 
 The boundary is kept exactly as given — in the input's direction and starting point, and with an
 odd edge count left odd (load the domain with ``odd_boundary="keep"``), since Gmsh needs no
 parity and may leave a triangle: every boundary point is a Gmsh point whose mesh size is the mean of
 its two adjacent segment lengths, and every boundary segment is a line made transfinite with two
-nodes, so Gmsh adds no node on it. The result is quad-dominant: triangles Blossom could not pair
-stay in ``Mesh.triangles``.
+nodes, so Gmsh adds no node on it (but the midpoints of ``"fullquad"``). The result of the first
+two is quad-dominant: triangles Blossom could not pair stay in ``Mesh.triangles``.
 
 In the returned :class:`~freemesh.geom.mesh.Mesh` the first ``len(domain.boundary_points)``
 nodes are the domain's boundary points, bit for bit and in ``domain.boundary_points`` order
@@ -37,10 +46,12 @@ from freemesh.geom.mesh import Mesh
 from freemesh.io.domain_files import load_domain
 from freemesh.io.project_domains import BASELINE_DOMAINS
 
-Method = Literal["blossom", "delquad"]
+Method = Literal["blossom", "delquad", "fullquad"]
 
 #: ``Mesh.Algorithm`` for each method.
-GMSH_ALGORITHM: dict[str, int] = {"blossom": 5, "delquad": 8}
+GMSH_ALGORITHM: dict[str, int] = {"blossom": 5, "delquad": 8, "fullquad": 8}
+#: Methods subdivided to all quads: they mesh at twice the size the boundary asks for.
+_SUBDIVIDED = {"fullquad"}
 
 _GMSH_LOCK = threading.Lock()
 
@@ -69,7 +80,8 @@ def load_as_given(path) -> Domain:
 
 
 def gmsh_quad_mesh(domain: Domain, method: Method, seed: int = 0) -> Mesh:
-    """Mesh ``domain`` with Gmsh's Blossom (``"blossom"``) or DelQuad (``"delquad"``) pipeline.
+    """Mesh ``domain`` with Gmsh's Blossom (``"blossom"``), DelQuad (``"delquad"``) or
+    subdivided all-quad DelQuad (``"fullquad"``) pipeline (module docstring).
 
     Deterministic for a given domain, method and seed (one thread, fixed ``Mesh.RandomSeed``).
     ``meta`` holds method (``"gmsh-blossom"`` / ``"gmsh-delquad"``), domain, seed, warnings,
@@ -77,7 +89,7 @@ def gmsh_quad_mesh(domain: Domain, method: Method, seed: int = 0) -> Mesh:
     Raises :class:`BaselineError` when Gmsh fails or does not keep the boundary.
     """
     if method not in GMSH_ALGORITHM:
-        raise ValueError(f"method must be 'blossom' or 'delquad', not {method!r}")
+        raise ValueError(f"method must be one of {sorted(GMSH_ALGORITHM)}, not {method!r}")
     import gmsh  # deferred: loading libgmsh takes a while and most users never need it
 
     with _GMSH_LOCK:
@@ -147,6 +159,8 @@ def _mesh_with_gmsh(
     opt("Mesh.Algorithm", GMSH_ALGORITHM[method])
     opt("Mesh.RecombineAll", 1)
     opt("Mesh.RecombinationAlgorithm", 1)
+    if method in _SUBDIVIDED:
+        opt("Mesh.SubdivisionAlgorithm", 1)
     # Recorded for completeness: with one thread, Gmsh 4.15.2's 2D algorithms 5 and 8 gave
     # identical meshes for seeds 0, 1, 2, 3 and 42 on the paper domains.
     opt("Mesh.RandomSeed", seed)
@@ -168,7 +182,7 @@ def _mesh_with_gmsh(
             )
         boundary_tags[k] = tags_k[0]
     on_curves, _, _ = gmsh.model.mesh.getNodes(1, -1)
-    if len(on_curves):
+    if len(on_curves) and method not in _SUBDIVIDED:
         raise BaselineError(
             f"gmsh {method} on '{domain.name}' added {len(on_curves)} node(s) on the boundary"
         )

@@ -27,6 +27,7 @@ from freemesh.assess.metrics import QUALITY_KEYS, mesh_quality
 from freemesh.errors import BaselineError, MeshingError
 from freemesh.extraction.attempts import cleaned, mesh_until_done
 from freemesh.extraction.mesher import MesherConfig
+from freemesh.geom.generate import refine
 from freemesh.geom.mesh import Mesh
 from freemesh.io.domain_files import load_domain
 from freemesh.io.project_domains import TEST_DOMAINS, VALIDATION_DOMAINS
@@ -53,7 +54,7 @@ class EvalConfig:
     paper_domains: bool = True
     #: ... or only these of them, e.g. [D1, D2, D3] for Tables 7 and 8.
     paper_subset: tuple[str, ...] | None = None
-    baselines: tuple[Literal["blossom", "delquad"], ...] = ("blossom", "delquad")
+    baselines: tuple[Literal["blossom", "delquad", "fullquad"], ...] = ("blossom", "delquad")
     #: Meshings per domain and method; the speed is their median.
     repeats: int = 1
     #: Also DelQuad on FreeMesh's own (cleaned) boundary.
@@ -62,6 +63,10 @@ class EvalConfig:
     #: Solve a Poisson problem on every all-quad mesh (:mod:`freemesh.assess.fe_accuracy`):
     #: the relative L2 and H1 errors per domain and method.
     fe_accuracy: bool = True
+    #: The all-quad pair of the FE check at equal sizes: FreeMesh on the boundary split in two
+    #: (``freemesh-x2``) beside Gmsh DelQuad subdivided to all quads (``gmsh-fullquad``), the
+    #: same boundary nodes; DelQuad itself leaves triangles on some domains.
+    fe_pair: bool = True
     #: Which evolution round is evaluated (and shipped): "best" by its validation score, or
     #: "last" (the paper's self-evolution ships its last round).
     select_round: Literal["best", "last"] = "best"
@@ -98,6 +103,21 @@ def evaluate_domains(
             runs.append(
                 ((f"gmsh-{m}",), lambda p=path, m=m: [gmsh_quad_mesh(load_as_given(p), m)], False)
             )
+        if cfg.fe_pair:
+            runs.append(
+                (
+                    ("freemesh-x2",),
+                    lambda p=path: [mesh_until_done(refine(load_domain(p), 2), policy, mesher)],
+                    True,
+                )
+            )
+            runs.append(
+                (
+                    ("gmsh-fullquad",),
+                    lambda p=path: [gmsh_quad_mesh(load_as_given(p), "fullquad")],
+                    False,
+                )
+            )
         if cfg.gmsh_same_boundary:
             runs.append(
                 (
@@ -117,7 +137,8 @@ def evaluate_domains(
                 ]
                 partial = getattr(exc, "partial", None)
                 if partial is not None and len(partial.quads):
-                    rows.append(_row(Path(path), "freemesh-partial", partial, np.nan, True))
+                    name = f"{methods[0]}-partial"  # freemesh-partial, freemesh-x2-partial
+                    rows.append(_row(Path(path), name, partial, np.nan, True))
                 continue
             for j, method in enumerate(methods):
                 mesh = results[0][j]
@@ -156,9 +177,9 @@ def _row(path: Path, method: str, mesh: Mesh, seconds: float, cleaned_boundary: 
 def _fe_errors(mesh: Mesh, wanted: bool) -> dict:
     """The FE check's errors (NaN when not wanted or the mesh has triangles)."""
     if not wanted or len(mesh.triangles) or not len(mesh.quads):
-        return {"fe_l2_error": np.nan, "fe_h1_error": np.nan}
+        return {"fe_l2_error": np.nan, "fe_h1_error": np.nan, "fe_nodes": np.nan}
     fe = poisson_errors(mesh)
-    return {"fe_l2_error": fe.l2_error, "fe_h1_error": fe.h1_error}
+    return {"fe_l2_error": fe.l2_error, "fe_h1_error": fe.h1_error, "fe_nodes": fe.nodes}
 
 
 def _boundary_kept(mesh: Mesh, path, cleaned_boundary: bool) -> bool:

@@ -57,6 +57,49 @@ def _md(frame: pd.DataFrame, digits: int = 3) -> str:
     return "\n".join(lines)
 
 
+#: (method, column label) of the FE table: FreeMesh beside DelQuad on the given boundary, and
+#: the all-quad pair on the boundary split in two.
+FE_COLUMNS = (
+    ("freemesh", "FreeMesh"),
+    ("gmsh-delquad", "DelQuad"),
+    ("freemesh-x2", "FreeMesh x2"),
+    ("gmsh-fullquad", "Gmsh all-quad"),
+)
+
+
+def fe_section(ok: pd.DataFrame) -> list[str]:
+    """The report's solution-accuracy section: per domain the nodes and relative H1 error of
+    each method of :data:`FE_COLUMNS` (blank: triangles, or not run), their means over the
+    domains where both of a pair have a figure, and the pair's H1 ratio."""
+    have = [(m, label) for m, label in FE_COLUMNS if m in set(ok["method"])]
+    table = pd.DataFrame(index=sorted(ok["domain"].unique()))
+    for m, label in have:
+        sub = ok[ok["method"] == m].set_index("domain")
+        table[f"{label} nodes"] = sub["fe_nodes"]
+        table[f"{label} H1"] = sub["fe_h1_error"]
+    lines = [
+        "## Solution accuracy: relative H1 error of a Poisson solve (bilinear quads)",
+        "",
+        "`freemesh.assess.fe_accuracy`; lower is better, and it falls with the node count "
+        "(about as nodes^-1/2). DelQuad is blank where it leaves triangles; the all-quad pair "
+        "meshes the boundary split in two (Gmsh: DelQuad subdivided, the same boundary nodes).",
+        "",
+        _md(table, 4),
+        "",
+    ]
+    for (a, la), (b, lb) in ((have[i], have[i + 1]) for i in range(0, len(have) - 1, 2)):
+        both = table[[f"{la} H1", f"{lb} H1"]].dropna().index
+        if not len(both):
+            continue
+        fa, fb = table.loc[both, f"{la} H1"].mean(), table.loc[both, f"{lb} H1"].mean()
+        na, nb = table.loc[both, f"{la} nodes"].mean(), table.loc[both, f"{lb} nodes"].mean()
+        lines.append(
+            f"- {la} against {lb} on the {len(both)} domains both solved: mean H1 {fa:.4g} "
+            f"against {fb:.4g} (ratio {fa / fb:.3f}), mean nodes {na:.0f} against {nb:.0f}."
+        )
+    return [*lines, ""]
+
+
 def write_report(
     rows: pd.DataFrame,
     path: Path,
@@ -129,17 +172,7 @@ def write_report(
             "",
         ]
     if "fe_h1_error" in ok and ok["fe_h1_error"].notna().any():
-        fe = ok.pivot_table(index="domain", columns="method", values="fe_h1_error")
-        fe.loc["mean"] = fe.mean()
-        out += [
-            "## Solution accuracy: relative H1 error of a Poisson solve (bilinear quads)",
-            "",
-            "`freemesh.assess.fe_accuracy`; blank where the mesh has triangles. Lower is better;",
-            "it also falls with the node count.",
-            "",
-            _md(fe, 4),
-            "",
-        ]
+        out += fe_section(ok)
     if pictures:
         out += ["## Meshes", ""]
         out += [f"![{name}]({rel})" for name, rel in sorted(pictures.items())]
