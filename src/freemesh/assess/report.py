@@ -87,7 +87,11 @@ def fe_section(ok: pd.DataFrame) -> list[str]:
         _md(table, 4),
         "",
     ]
-    for (a, la), (b, lb) in ((have[i], have[i + 1]) for i in range(0, len(have) - 1, 2)):
+    labels = {label for _, label in have}
+    pairs = [(FE_COLUMNS[i][1], FE_COLUMNS[i + 1][1]) for i in (0, 2)]
+    for la, lb in pairs:
+        if not {la, lb} <= labels:
+            continue
         both = table[[f"{la} H1", f"{lb} H1"]].dropna().index
         if not len(both):
             continue
