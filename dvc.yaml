@@ -142,6 +142,7 @@ stages:
         - src/freemesh/extraction/state.py
         - src/freemesh/extraction/validity_kernels.py
         - src/freemesh/extraction/vertex_search.py
+        - src/freemesh/extraction/worst_quads.py
         - src/freemesh/geom/compiled.py
         - src/freemesh/geom/domain.py
         - src/freemesh/geom/generate.py
@@ -202,8 +203,10 @@ stages:
       - src/freemesh/extraction/state.py
       - src/freemesh/extraction/validity_kernels.py
       - src/freemesh/extraction/vertex_search.py
+      - src/freemesh/extraction/worst_quads.py
       - src/freemesh/geom/compiled.py
       - src/freemesh/geom/domain.py
+      - src/freemesh/geom/generate.py
       - src/freemesh/geom/mesh.py
       - src/freemesh/geom/planar.py
       - src/freemesh/geom/quality.py

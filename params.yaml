@@ -130,6 +130,7 @@ mesher:
   size_pull: 0.5
   smoothing: laplacian
   smoothing_iterations: 30
+  optimize_below: 0.5
   ladder:
   - min_area_fraction: 0.3
     smallest_loop_first: false
@@ -179,6 +180,7 @@ evaluate:
   gmsh_same_boundary: true
   pictures: true
   fe_accuracy: true
+  fe_pair: true
   select_round: best
 baselines:
   methods:

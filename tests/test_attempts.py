@@ -57,7 +57,7 @@ def test_the_mesh_that_finishes_is_cleaned_up_and_its_time_counted():
     domain = load_domain(DOMAINS / "bracket.json")
     raw = mesh_until_done(domain, GeometricPolicy(), RAW)
     mesh = mesh_until_done(domain, GeometricPolicy())
-    expected = clean_up(raw)
+    expected = clean_up(raw, optimize_below=MesherConfig().optimize_below)
     assert (mesh.quads == expected.quads).all() and (mesh.nodes == expected.nodes).all()
     assert mesh.meta["cleanup"]["cost_after"] <= mesh.meta["cleanup"]["cost_before"]
     assert mesh.meta["seconds"] > mesh.meta["cleanup"]["seconds"] > 0

@@ -189,14 +189,14 @@ def test_clean_up_keeps_every_invariant_on_random_split_grids(case):
     [
         # singularity and cost before, then after, on one pass of the shipped policy
         # (they change when a new policy ships: its meshes are what the clean-up is given)
-        ("bracket", (11, 28, 5, 12)),
-        ("plate_hole", (11, 28, 8, 20)),
+        ("bracket", (15, 36, 9, 24)),
+        ("plate_hole", (9, 24, 8, 20)),
         ("pentagon", (5, 10, 5, 10)),
         ("bottleneck", (8, 16, 4, 8)),
-        ("wedge", (5, 12, 4, 8)),
+        ("wedge", (9, 20, 6, 12)),
         pytest.param(
             "uneven",
-            (17, 41, 4, 12),
+            (12, 28, 10, 24),
             marks=pytest.mark.xfail(
                 strict=True,
                 reason="known: the clean-up lowers this mesh's mean element quality by 0.016 "

@@ -42,6 +42,10 @@ pictures: true
 # Solve a Poisson problem on every all-quad mesh (:mod:`freemesh.assess.fe_accuracy`):
 # the relative L2 and H1 errors per domain and method.
 fe_accuracy: true
+# The all-quad pair of the FE check at equal sizes: FreeMesh on the boundary split in two
+# (``freemesh-x2``) beside Gmsh DelQuad subdivided to all quads (``gmsh-fullquad``), the
+# same boundary nodes; DelQuad itself leaves triangles on some domains.
+fe_pair: true
 # Which evolution round is evaluated (and shipped): "best" by its validation score, or
 # "last" (the paper's self-evolution ships its last round).
 select_round: best

@@ -77,6 +77,11 @@ quadrangulate_below: 0
 size_pull: 0.5
 smoothing: laplacian
 smoothing_iterations: 30
+# After the smoothing, the quads whose scaled Jacobian is below this have their free nodes
+# moved to raise the least one round them (:mod:`freemesh.extraction.worst_quads`; 0:
+# off, the paper's). 0.5 measured on the validation domains: worst scaled Jacobian 0.447 ->
+# 0.514, the averages within 0.0003 (0.7: 0.565, but stretch 0.884 -> 0.879).
+optimize_below: 0.5
 # The settings ``freemesh mesh`` and the evaluation try in turn until one finishes.
 ladder:
 - min_area_fraction: 0.3

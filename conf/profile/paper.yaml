@@ -32,6 +32,7 @@ mesher:
   # eq. 13's unit as the paper has it: the policy's points do not follow a size field.
   size_pull: 0.0
   valence_weight: 0.0
+  optimize_below: 0.0
   cleanup: false
   ladder: [{min_area_fraction: 0.1}]
 evaluate:

@@ -94,7 +94,7 @@ def evaluate_domains(
 
         def freemesh(p=path) -> list[Mesh]:
             raw = mesh_until_done(load_domain(p), policy, raw_cfg)
-            return [cleaned(raw), raw] if mesher.cleanup else [raw]
+            return [cleaned(raw, mesher.optimize_below), raw] if mesher.cleanup else [raw]
 
         # (row names, one meshing giving a mesh per name, given the cleaned boundary?)
         methods = ("freemesh", "freemesh-raw") if mesher.cleanup else ("freemesh",)

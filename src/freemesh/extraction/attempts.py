@@ -66,15 +66,16 @@ def mesh_until_done(
             "seconds_last_attempt": mesh.meta["seconds"],
         }
         mesh = replace(mesh, meta=meta)
-        return cleaned(mesh) if cfg.cleanup else mesh
+        return cleaned(mesh, cfg.optimize_below) if cfg.cleanup else mesh
     raise MeshingError(
         f"no attempt of {len(cfg.ladder)} finished; " + "; ".join(reasons), partial=partial
     )
 
 
-def cleaned(mesh: Mesh) -> Mesh:
-    """:func:`freemesh.extraction.cleanup.clean_up`, its time added to ``meta["seconds"]``."""
-    out = clean_up(mesh)
+def cleaned(mesh: Mesh, optimize_below: float = 0.0) -> Mesh:
+    """:func:`freemesh.extraction.cleanup.clean_up` (its smoothing followed by the optimisation
+    of the quads below ``optimize_below``), its time added to ``meta["seconds"]``."""
+    out = clean_up(mesh, optimize_below=optimize_below)
     if "cleanup" not in out.meta:  # not an all-quad mesh: left as it was
         return out
     return out.with_meta(seconds=mesh.meta.get("seconds", 0.0) + out.meta["cleanup"]["seconds"])

@@ -169,6 +169,7 @@ def clean_up(
     smoothing: str = "laplacian",
     smoothing_iterations: int = 30,
     lookahead: int = 3,
+    optimize_below: float = 0.0,
 ) -> Mesh:
     """The mesh after the operations and a smoothing; ``meta["cleanup"]`` counts them, with the
     cost (:func:`valence_cost`) before and after and the seconds taken.
@@ -218,6 +219,8 @@ def clean_up(
     nodes = st["x"][keep]
     quads = renumber[quads]
     fixed = boundary[keep]
-    nodes = smooth(nodes, quads, fixed, smoothing, smoothing_iterations)
+    nodes = smooth(
+        nodes, quads, fixed, smoothing, smoothing_iterations, optimize_below=optimize_below
+    )
     meta = {**asdict(stats), "seconds": time.perf_counter() - t0}
     return replace(mesh, nodes=nodes, quads=quads, meta={**mesh.meta, "cleanup": meta})

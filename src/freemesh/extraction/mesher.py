@@ -151,6 +151,11 @@ class MesherConfig:
     size_pull: float = 0.5
     smoothing: Literal["laplacian", "smart", "none"] = "laplacian"
     smoothing_iterations: int = 30
+    #: After the smoothing, the quads whose scaled Jacobian is below this have their free nodes
+    #: moved to raise the least one round them (:mod:`freemesh.extraction.worst_quads`; 0:
+    #: off, the paper's). 0.5 measured on the validation domains: worst scaled Jacobian 0.447 ->
+    #: 0.514, the averages within 0.0003 (0.7: 0.565, but stretch 0.884 -> 0.879).
+    optimize_below: float = 0.5
     #: The settings ``freemesh mesh`` and the evaluation try in turn until one finishes.
     ladder: tuple[Rung, ...] = LADDER
     #: Clean the finished mesh up (:mod:`freemesh.extraction.cleanup`).
@@ -205,7 +210,10 @@ def mesh_domain(
     nodes, quads = _compact(front.nodes.copy(), _quads(front), front.n_boundary_nodes)
     fixed = np.zeros(len(nodes), dtype=bool)
     fixed[: front.n_boundary_nodes] = True
-    nodes = smooth(nodes, quads, fixed, cfg.smoothing, cfg.smoothing_iterations)
+    nodes = smooth(
+        nodes, quads, fixed, cfg.smoothing, cfg.smoothing_iterations,
+        optimize_below=cfg.optimize_below,
+    )  # fmt: skip
     meta |= {
         "seconds": time.perf_counter() - t0,
         "steps": stats.steps,

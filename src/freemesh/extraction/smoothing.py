@@ -8,7 +8,10 @@ metrics (and is 3x faster); an isoparametric (parallelogram-completing) smoother
 but spoiled the angles, and was dropped. Both move all free nodes at once (Jacobi sweeps) a
 fixed number of times; after every sweep any quad that would stop being strictly convex (its
 corners' sines above the floor, or above 0 for a quad already below the floor) has its nodes
-put back, so validity is kept by construction.
+put back, so validity is kept by construction. Optionally the quads still worst (scaled Jacobian
+below ``optimize_below``) are optimised afterwards (:mod:`freemesh.extraction.worst_quads`): on
+the validation domains it lifted the worst scaled Jacobian from 0.45 to 0.51 at no cost to the
+averages.
 
 The sweeps are compiled (numba, cached on disk by
 :func:`~freemesh.geom.compiled.kernel`): each sums a node's neighbours in the order
@@ -23,10 +26,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from freemesh.extraction.worst_quads import optimize_worst
 from freemesh.geom.compiled import kernel, quad_convex, quad_quality
 
 #: Rounds of putting nodes back before a sweep is given up as a whole.
 PUT_BACK_ROUNDS = 8
+#: Passes of :func:`freemesh.extraction.worst_quads.optimize_worst` after the sweeps.
+WORST_PASSES = 4
 
 
 def smooth(
@@ -37,11 +43,15 @@ def smooth(
     iterations: int = 20,
     relax: float = 0.8,
     min_sine: float = 0.02,
+    optimize_below: float = 0.0,
 ) -> np.ndarray:
-    """New node positions; ``fixed`` is a boolean mask of nodes that must not move."""
-    if method == "none" or len(quads) == 0 or iterations <= 0:
+    """New node positions; ``fixed`` is a boolean mask of nodes that must not move. With
+    ``optimize_below`` > 0 the sweeps are followed by the optimisation of the quads whose scaled
+    Jacobian is below it (:mod:`freemesh.extraction.worst_quads`)."""
+    sweeps = method != "none" and iterations > 0
+    if len(quads) == 0 or not (sweeps or optimize_below > 0.0):
         return nodes.copy()
-    if method not in ("laplacian", "smart"):
+    if method not in ("laplacian", "smart", "none"):
         raise ValueError(f"unknown smoothing method {method!r}")
     x = np.array(nodes, dtype=np.float64)
     quads = np.ascontiguousarray(quads, dtype=np.int64)
@@ -63,10 +73,14 @@ def smooth(
     node_of = quads.ravel()
     by_node = np.argsort(node_of, kind="stable")
     quad_ptr = np.concatenate([[0], np.cumsum(np.bincount(node_of, minlength=n))])
-    return _sweeps(
-        x, quads, up_ptr, b, down_ptr, a[order], deg.astype(np.float64), free, quad_ptr,
-        by_node // 4, method == "smart", iterations, relax, min_sine,
-    )  # fmt: skip
+    if sweeps:
+        x = _sweeps(
+            x, quads, up_ptr, b, down_ptr, a[order], deg.astype(np.float64), free, quad_ptr,
+            by_node // 4, method == "smart", iterations, relax, min_sine,
+        )  # fmt: skip
+    if optimize_below > 0.0:
+        optimize_worst(x, quads, free, quad_ptr, by_node // 4, optimize_below, WORST_PASSES)
+    return x
 
 
 @kernel

@@ -33,6 +33,7 @@ KERNEL_FILES = (
     "extraction/cleanup_kernels.py",
     "extraction/cleanup_search.py",
     "extraction/smoothing.py",
+    "extraction/worst_quads.py",
 )
 
 DEG = 180.0 / np.pi

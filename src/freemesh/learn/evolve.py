@@ -242,7 +242,7 @@ def evolve_round(
             mesh = exc.partial
         else:
             if cfg.teacher == "cleaned":
-                mesh = cleaned(mesh)
+                mesh = cleaned(mesh, mesher_cfg.optimize_below)
         q = element_quality(mesh.quad_points())
         total += len(q)
         valid += int(np.count_nonzero(q > extraction.threshold))
