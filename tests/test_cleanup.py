@@ -199,8 +199,8 @@ def test_clean_up_keeps_every_invariant_on_random_split_grids(case):
             (12, 28, 10, 24),
             marks=pytest.mark.xfail(
                 strict=True,
-                reason="known: the clean-up lowers this mesh's mean element quality by 0.016 "
-                "(0.833 -> 0.817) while it removes 13 irregular nodes; the guard bounds the "
+                reason="known: the clean-up lowers this mesh's mean element quality by 0.011 "
+                "(0.921 -> 0.909) while it removes 2 irregular nodes; the guard bounds the "
                 "worst changed quad, not the mean (issue 9)",
             ),
         ),
