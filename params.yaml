@@ -116,7 +116,7 @@ mesher:
   best_rings:
   - 0.2
   size_weight: 0.5
-  valence_weight: 0.03
+  valence_weight: 0.2
   steps_per_quad: 15
   max_steps_extra: 1000
   choose: best

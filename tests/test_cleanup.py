@@ -189,21 +189,12 @@ def test_clean_up_keeps_every_invariant_on_random_split_grids(case):
     [
         # singularity and cost before, then after, on one pass of the shipped policy
         # (they change when a new policy ships: its meshes are what the clean-up is given)
-        ("bracket", (15, 36, 9, 24)),
-        ("plate_hole", (9, 24, 8, 20)),
-        ("pentagon", (5, 10, 5, 10)),
-        ("bottleneck", (8, 16, 4, 8)),
-        ("wedge", (9, 20, 6, 12)),
-        pytest.param(
-            "uneven",
-            (12, 28, 10, 24),
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="known: the clean-up lowers this mesh's mean element quality by 0.011 "
-                "(0.921 -> 0.909) while it removes 2 irregular nodes; the guard bounds the "
-                "worst changed quad, not the mean (issue 9)",
-            ),
-        ),
+        ("bracket", (7, 20, 6, 16)),
+        ("plate_hole", (10, 28, 6, 16)),
+        ("pentagon", (8, 19, 3, 6)),
+        ("bottleneck", (0, 0, 0, 0)),
+        ("wedge", (4, 12, 4, 12)),
+        ("uneven", (5, 12, 0, 0)),
     ],
 )
 def test_golden_counts_with_the_shipped_policy(name, golden):

@@ -168,14 +168,26 @@ def test_stress_polygons_that_once_failed_are_meshed_validly(kind, seed, why):
     assert mesh.meta["attempt"] == 1, why
 
 
-@pytest.mark.parametrize("valence_weight", [0.0, 0.05])
-@pytest.mark.parametrize("name", ["bracket", "plate_hole", "uneven"])
+@pytest.mark.parametrize(
+    "name, valence_weight",
+    # With the valence factor, domains without holes: a bridged loop visits a node twice, and
+    # which visit a connection snapped to (its angle) is the kernel's to know.
+    [
+        ("bracket", 0.0),
+        ("plate_hole", 0.0),
+        ("uneven", 0.0),
+        ("uneven", 0.2),
+        ("wedge", 0.2),
+        ("bottleneck", 0.2),
+    ],
+)
 def test_branch_and_bound_picks_what_testing_every_candidate_picks(
     name, valence_weight, monkeypatch
 ):
-    """``choose: best`` tests candidates in order of their quality bound and stops when none can
-    beat the best score found: the meshes equal those of testing every candidate and scoring
-    each by reward x size factor x valence factor."""
+    """``choose: best`` tests candidates in order of their bound and stops when none can beat
+    the best score found: at every step its winner scores what the best of testing every
+    candidate and scoring each by reward x size factor x valence factor scores (a tie between
+    the same quad made by two rules may go either way)."""
     from freemesh.extraction import candidate_kernels
     from freemesh.extraction.policy import load_shipped_policy
 
@@ -195,29 +207,32 @@ def test_branch_and_bound_picks_what_testing_every_candidate_picks(
         pos += [int(np.flatnonzero(ids == o)[0]) if o >= 0 else -1 for o in info[c, 1 : 5 - length]]
         corner_ids = np.array([ids[p] if p >= 0 else -1 for p in pos], dtype=np.int64)
         return candidate_kernels.valence_factor(
-            quads[c], corner_ids, np.array(pos, dtype=np.int64), length, angles, a[18], a[19],
-            a[20],
+            quads[c], corner_ids, np.array(pos, dtype=np.int64), length, angles, *a[18:21]
         )
+
+    steps = []
 
     def test_every_one(*a):
         floor, quads, info, rewards, best_only, target, weight = a[10], *a[12:15], *a[15:18]
+        if not best_only:
+            return every(*a)
         count = every(*a[:10], np.inf, *a[11:15], False, *a[16:])
-        if best_only:  # the winner by its score among the valid ones over the floor
-            score = [
-                rewards[c]
-                * candidate_kernels.size_factor(quads[c], target, weight)
-                * (valence(a, c) if a[20] else 1.0)
-                if info[c, 3] == 0 and rewards[c] >= floor
-                else -1.0
-                for c in range(count)
-            ]
-            win = int(np.argmax(score))
-            info[:count, 3] = np.where(info[:count, 3] == 0, 11, info[:count, 3])
-            if score[win] >= 0.0:
-                info[win, 3] = 0
+        score = [
+            rewards[c]
+            * candidate_kernels.size_factor(quads[c], target, weight)
+            * (valence(a, c) if a[20] else 1.0)
+            if info[c, 3] == 0 and rewards[c] >= floor
+            else -1.0
+            for c in range(count)
+        ]
+        count = every(*a)  # the kernel's own result is the one cut
+        won = np.flatnonzero(info[:count, 3] == 0)
+        steps.append((max(score), score[won[0]] if len(won) else -1.0))
         return count
 
     monkeypatch.setattr(candidate_kernels, "vertex_candidates", test_every_one)
     full = mesh_domain(domain, policy, cfg)
     np.testing.assert_array_equal(bounded.quads, full.quads)
-    np.testing.assert_array_equal(bounded.nodes, full.nodes)
+    best, chosen = np.array(steps).T
+    assert len(steps) > 20
+    np.testing.assert_allclose(chosen, best, rtol=1e-12, atol=0)
