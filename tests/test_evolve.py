@@ -142,3 +142,26 @@ def test_evolution_meshes_refined_and_random_domains_and_extracts_a_capped_choic
         MesherConfig(choose="first"),
     )[2]["samples"]
     assert 0 < chosen < everything  # samples from 40 of the good elements only
+
+
+def test_regular_share_and_regular_elements_by_hand():
+    """A 3 x 3 grid: four interior nodes, all of valence 4 (share 1, every quad regular). A
+    hexagon cut into three quads at its centre: one interior node, of valence 3 (share 0, no
+    quad regular). Both side by side (disjoint): 4 of 5 interior nodes regular, the grid's nine
+    quads regular and the hexagon's three not."""
+    import numpy as np
+
+    from freemesh.geom.mesh import Mesh
+    from freemesh.learn.evolve import regular_elements, regular_share
+
+    nodes, quads = grid_mesh(3, 3)
+    grid = Mesh(nodes=nodes, quads=quads)
+    assert regular_share(grid) == 1.0 and regular_elements(grid).all()
+    t = np.radians(60 * np.arange(6))
+    hexagon = np.r_[np.c_[np.cos(t), np.sin(t)] + [10.0, 0.0], [[10.0, 0.0]]]
+    thirds = np.array([[6, 0, 1, 2], [6, 2, 3, 4], [6, 4, 5, 0]])
+    hex_mesh = Mesh(nodes=hexagon, quads=thirds)
+    assert regular_share(hex_mesh) == 0.0 and not regular_elements(hex_mesh).any()
+    both = Mesh(nodes=np.r_[nodes, hexagon], quads=np.r_[quads, thirds + len(nodes)])
+    assert abs(regular_share(both) - 4 / 5) < 1e-12
+    assert regular_elements(both).tolist() == [True] * 9 + [False] * 3

@@ -184,3 +184,34 @@ def test_joined_loops_and_spliced_angles_equal_a_fresh_computation(monkeypatch):
         domain = refine(load_domain(domains / f"{name}.json"), 3)
         mesh_domain(domain, GeometricPolicy(), MesherConfig())
     assert seen["joined"] > 100 and seen["angles"] > 1000
+
+
+def test_incident_counts_follow_every_change_of_the_elements(monkeypatch):
+    """Through whole meshings (cuts, undo, absorbs, closures, quadrangulation), ``incident``
+    equals a count of the elements' corners at every cut, and ``regular`` holds 4 inside and
+    the domain's quarter turns at boundary nodes."""
+    from freemesh.extraction.mesher import MesherConfig, mesh_domain
+    from freemesh.extraction.policy import GeometricPolicy
+    from freemesh.geom.generate import refine
+    from freemesh.io.domain_files import load_domain
+
+    cut, seen = Front.cut, {"cuts": 0}
+
+    def checked_cut(self, *args):
+        corners = np.asarray(self.elements, dtype=np.int64).reshape(-1)
+        counted = np.bincount(corners, minlength=self.n_nodes)
+        assert np.array_equal(self.incident[: len(counted)], counted)
+        assert not self.incident[len(counted) : self.n_nodes].any()
+        assert (self.regular[self.n_boundary_nodes : self.n_nodes] == 4).all()
+        seen["cuts"] += 1
+        return cut(self, *args)
+
+    monkeypatch.setattr(Front, "cut", checked_cut)
+    domains = Path(__file__).resolve().parents[1] / "domains"
+    for name in ("plate_hole", "bottleneck"):
+        domain = refine(load_domain(domains / f"{name}.json"), 2)
+        mesh_domain(domain, GeometricPolicy(), MesherConfig())
+    assert seen["cuts"] > 200
+    # A square's corners want one element each, its edge midpoints two.
+    square = Front.from_rings([np.array([[0, 0], [1, 0], [2, 0], [2, 2], [0, 2]], float)])
+    assert square.regular[:5].tolist() == [1, 2, 1, 1, 1]

@@ -155,3 +155,27 @@ def test_rule_without_point_is_refused():
     f = front_of(grid_rectangle(4, 4))
     with pytest.raises(ValueError, match="needs a point"):
         rules.propose(f, (0, 0), Rule.ADD_VERTEX)
+
+
+def test_valence_factor_by_hand():
+    """A unit square cut by rule 0 (chain positions 0, 1, 2, a new fourth corner). P_0 (inner,
+    closed) has 3 elements and 135 degrees left: 0.5 from regular before (3 + 1.5 - 4), exactly
+    regular after (4 elements). The chain's ends have 1 element and 180 degrees: 1 from regular
+    before (1 + 2 - 4) and after (2 elements, 90 degrees left: 2 + 1 - 4). So d = -0.5 and the
+    factor is exp(0.5 * weight); a new corner does not count."""
+    from freemesh.extraction.candidate_kernels import valence_factor
+
+    quad = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    ids = np.array([0, 1, 2, -1])
+    pos = np.array([0, 1, 2, -1])
+    angles = np.array([np.pi, 0.75 * np.pi, np.pi])
+    incident = np.array([1, 3, 1])
+    regular = np.array([4, 4, 4])
+    got = valence_factor(quad, ids, pos, 3, angles, incident, regular, 0.2)
+    assert abs(got - np.exp(0.1)) < 1e-12
+    assert valence_factor(quad, ids, pos, 3, angles, incident, regular, 0.0) == 1.0
+    # Closing P_0 with only 2 elements instead: 0.5 from regular before (|2 + 1.5 - 4|), 1
+    # after (3 elements): d = +0.5.
+    incident[1] = 2
+    got = valence_factor(quad, ids, pos, 3, angles, incident, regular, 0.2)
+    assert abs(got - np.exp(-0.1)) < 1e-12
