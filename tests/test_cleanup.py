@@ -189,12 +189,12 @@ def test_clean_up_keeps_every_invariant_on_random_split_grids(case):
     [
         # singularity and cost before, then after, on one pass of the shipped policy
         # (they change when a new policy ships: its meshes are what the clean-up is given)
-        ("bracket", (7, 20, 6, 16)),
-        ("plate_hole", (10, 28, 6, 16)),
-        ("pentagon", (8, 19, 3, 6)),
+        ("bracket", (5, 20, 5, 20)),
+        ("plate_hole", (18, 48, 9, 24)),
+        ("pentagon", (20, 43, 7, 14)),
         ("bottleneck", (0, 0, 0, 0)),
-        ("wedge", (4, 12, 4, 12)),
-        ("uneven", (5, 12, 0, 0)),
+        ("wedge", (2, 8, 1, 4)),
+        ("uneven", (11, 24, 5, 12)),
     ],
 )
 def test_golden_counts_with_the_shipped_policy(name, golden):

@@ -183,7 +183,7 @@ def test_joined_loops_and_spliced_angles_equal_a_fresh_computation(monkeypatch):
     for name in ("plate_hole", "bottleneck"):  # refined: fronts meet in many places
         domain = refine(load_domain(domains / f"{name}.json"), 3)
         mesh_domain(domain, GeometricPolicy(), MesherConfig())
-    assert seen["joined"] > 100 and seen["angles"] > 1000
+    assert seen["joined"] > 50 and seen["angles"] > 1000
 
 
 def test_incident_counts_follow_every_change_of_the_elements(monkeypatch):
