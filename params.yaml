@@ -116,6 +116,7 @@ mesher:
   best_rings:
   - 0.2
   size_weight: 0.5
+  front_size_weight: 1.0
   valence_weight: 0.2
   steps_per_quad: 15
   max_steps_extra: 1000

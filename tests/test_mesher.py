@@ -186,7 +186,8 @@ def test_branch_and_bound_picks_what_testing_every_candidate_picks(
 ):
     """``choose: best`` tests candidates in order of their bound and stops when none can beat
     the best score found: at every step its winner scores what the best of testing every
-    candidate and scoring each by reward x size factor x valence factor scores (a tie between
+    candidate and scoring each by reward x size factor x front size factor x valence factor
+    scores (the mesher's defaults: all three factors on; a tie between
     the same quad made by two rules may go either way)."""
     from freemesh.extraction import candidate_kernels
     from freemesh.extraction.policy import load_shipped_policy
@@ -217,9 +218,11 @@ def test_branch_and_bound_picks_what_testing_every_candidate_picks(
         if not best_only:
             return every(*a)
         count = every(*a[:10], np.inf, *a[11:15], False, *a[16:])
+        chain = candidate_kernels._CHAIN.sum(axis=1) + 1
         score = [
             rewards[c]
             * candidate_kernels.size_factor(quads[c], target, weight)
+            * candidate_kernels.new_edge_size_factor(quads[c], chain[info[c, 0]], target, a[21])
             * (valence(a, c) if a[20] else 1.0)
             if info[c, 3] == 0 and rewards[c] >= floor
             else -1.0

@@ -179,3 +179,19 @@ def test_valence_factor_by_hand():
     incident[1] = 2
     got = valence_factor(quad, ids, pos, 3, angles, incident, regular, 0.2)
     assert abs(got - np.exp(-0.1)) < 1e-12
+
+
+def test_new_edge_size_factor_by_hand():
+    """A 1 x 3 rectangle (edges 1, 3, 1, 3). Cut by rule 1 (chain of four corners) its one new
+    edge is the last, 3 long: target 1 -> 3 > 1.5, factor (1.5 * 1 / 3) ** w; target 3 ->
+    within the slack, 1; target 6 -> 3 < 6 / 1.5, factor (1.5 * 3 / 6) ** w. By rule 0 (chain
+    of three) its new edges are 1 and 3, mean 2: target 1 -> (1.5 / 2) ** w."""
+    from freemesh.extraction.candidate_kernels import FRONT_SLACK, new_edge_size_factor
+
+    assert FRONT_SLACK == 1.5
+    quad = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 3.0], [0.0, 3.0]])
+    assert abs(new_edge_size_factor(quad, 4, 1.0, 1.0) - 0.5) < 1e-12
+    assert new_edge_size_factor(quad, 4, 3.0, 2.0) == 1.0
+    assert abs(new_edge_size_factor(quad, 4, 6.0, 2.0) - 0.75**2) < 1e-12
+    assert abs(new_edge_size_factor(quad, 3, 1.0, 1.0) - 0.75) < 1e-12
+    assert new_edge_size_factor(quad, 3, 1.0, 0.0) == 1.0

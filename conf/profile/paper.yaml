@@ -33,6 +33,7 @@ mesher:
   size_pull: 0.0
   valence_weight: 0.0
   optimize_below: 0.0
+  front_size_weight: 0.0
   cleanup: false
   ladder: [{min_area_fraction: 0.1}]
 evaluate:

@@ -16,6 +16,8 @@ from freemesh.geom.compiled import kernel
 from freemesh.geom.quality import quad_quality
 
 #: (vertices of the chain before P_0, after P_0) for each rule (freemesh.extraction.rules.CHAIN).
+#: :func:`new_edge_size_factor` leaves a front within this factor of the target size alone.
+FRONT_SLACK = 1.5
 _CHAIN = np.array([[1, 1], [1, 2], [2, 1], [0, 1]], dtype=np.int64)
 
 
@@ -124,6 +126,7 @@ def vertex_candidates(
     incident: np.ndarray,
     regular: np.ndarray,
     valence_weight: float,
+    front_size_weight: float,
 ) -> int:
     """The mesher's candidates at vertex ``i`` in its fixed order (module docstring of
     :mod:`freemesh.extraction.mesher`), each proposed, checked (tests 1-5) and scored (eq. 18).
@@ -214,6 +217,7 @@ def vertex_candidates(
                     valence_weight,
                 )
             factors[k] *= size_factor(quad, size_target, size_weight)
+            factors[k] *= new_edge_size_factor(quad, length, size_target, front_size_weight)
             # Eq. 18 is at most sqrt(eta_e) (eta_b <= 1): a bound from the quad alone.
             bounds[k] = math.sqrt(quad_quality(quad)) * factors[k] if length <= n else -1.0
             info[k, 3] = 11
@@ -249,6 +253,35 @@ def vertex_candidates(
             if info[k, 3] == 11 and bounds[k] < 0.0:
                 info[k, 3] = 10
     return m
+
+
+@kernel
+def new_edge_size_factor(quad: np.ndarray, length: int, target: float, weight: float) -> float:
+    """How far the front the quad leaves behind (its edges off the chain: ``length - 1`` to the
+    last corner and back to the first) is from the target size: ``(slack * t / L) ** weight``
+    when their mean length ``L`` is over ``slack * t``, ``(slack * L / t) ** weight`` when under
+    ``t / slack``, else 1 (``slack`` is :data:`FRONT_SLACK`).
+
+    Where a strip of the region ends in a front edge several sizes long, every rule at its
+    corners spans that edge, and eq. 18 (which likes the rectangles) keeps slicing the strip
+    whole as it widens: quads six sizes tall in a widening wedge. This term makes the slices
+    that carry the long edge on lose to the quads that halve it."""
+    if weight == 0.0 or target <= 0.0:
+        return 1.0
+    total, count = 0.0, 0
+    for j in range(length - 1, 4):
+        a, b = j, (j + 1) % 4
+        total += math.hypot(quad[b, 0] - quad[a, 0], quad[b, 1] - quad[a, 1])
+        count += 1
+    mean = total / count
+    if mean <= 0.0:
+        return 0.0
+    # Within a factor FRONT_SLACK of the target the front is as good as the target's.
+    if mean > target * FRONT_SLACK:
+        return (target * FRONT_SLACK / mean) ** weight
+    if mean * FRONT_SLACK < target:
+        return (mean * FRONT_SLACK / target) ** weight
+    return 1.0
 
 
 @kernel

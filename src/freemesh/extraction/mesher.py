@@ -107,6 +107,13 @@ class MesherConfig:
     #: 0.5 measured best on the validation domains (element quality 0.923 -> 0.932, taper
     #: 0.092 -> 0.070; refined x6: 0.56-0.77x -> 0.90-0.98x DelQuad's count).
     size_weight: float = 0.5
+    #: With ``choose: best``, candidates also compete by how far the front they leave is from
+    #: the size asked for (:func:`freemesh.extraction.candidate_kernels.new_edge_size_factor`,
+    #: this its exponent; 0: off). Measured on the validation and test domains: the relative H1
+    #: error of the FE check times sqrt(nodes) 1.469 -> 1.356 (a widening wedge 0.174 -> 0.096),
+    #: worst scaled Jacobian 0.08 -> 0.19, taper 0.0648 -> 0.0619, element quality 0.9408 ->
+    #: 0.9397; without the slack of 1.5 (any departure penalised) shape lost 0.003-0.009.
+    front_size_weight: float = 1.0
     #: With ``choose: best``, candidates also compete by ``exp(-valence_weight * d)``, ``d`` the
     #: change in how far their corners are from a regular valence
     #: (:func:`freemesh.extraction.candidate_kernels.valence_factor`): eq. 18 rewards shape and

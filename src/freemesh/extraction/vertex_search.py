@@ -70,6 +70,7 @@ def at_vertex(
         front.incident,
         front.regular,
         cfg.valence_weight,
+        cfg.front_size_weight,
     )
     stats.checks += count
     if cfg.choose == "best" and not banned:
