@@ -189,21 +189,12 @@ def test_clean_up_keeps_every_invariant_on_random_split_grids(case):
     [
         # singularity and cost before, then after, on one pass of the shipped policy
         # (they change when a new policy ships: its meshes are what the clean-up is given)
-        ("bracket", (4, 16, 4, 16)),
-        ("plate_hole", (11, 32, 5, 12)),
-        ("pentagon", (15, 30, 3, 6)),
-        ("bottleneck", (0, 0, 0, 0)),
-        ("wedge", (2, 8, 1, 4)),
-        pytest.param(
-            "uneven",
-            (8, 16, 6, 12),
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="known: the clean-up lowers this mesh's mean element quality by 0.016 "
-                "(0.869 -> 0.853) while it removes 2 irregular nodes; the guard bounds the "
-                "worst changed quad, not the mean (issue 9)",
-            ),
-        ),
+        ("bracket", (17, 44, 9, 28)),
+        ("plate_hole", (9, 28, 6, 20)),
+        ("pentagon", (7, 14, 7, 14)),
+        ("bottleneck", (17, 41, 9, 24)),
+        ("wedge", (3, 8, 3, 8)),
+        ("uneven", (25, 71, 8, 20)),
     ],
 )
 def test_golden_counts_with_the_shipped_policy(name, golden):
