@@ -5,7 +5,8 @@ Each domain is meshed once by the shipped policy without clean-up or smoothing
 (``smoothing: none``, ``optimize_below: 0``); every smoother then moves the same nodes of the
 same quads, the boundary fixed. Printed per smoother: the seven metrics' means over the domains
 (quads weighted per domain), the worst scaled Jacobian over all of them, how many domains have a
-quad below scaled Jacobian 0.4, and the smoothing seconds in total.
+quad below scaled Jacobian 0.4, and the smoothing seconds in total (compiled code loaded
+before the clock starts).
 
     python benchmarks/smoothing.py [--domains PATH ...]   (default: D1-D10 and domains/val_*,
                                                          domains/test_*)
@@ -57,6 +58,8 @@ def main() -> None:
         mesh = mesh_until_done(load_domain(path), policy, bare)
         fixed = boundary_node_mask(len(mesh.nodes), mesh.quads, mesh.triangles)
         for name, method, iterations, below in SMOOTHERS:
+            if not rows:  # the first call of each loads its compiled code: not timed
+                smooth(mesh.nodes, mesh.quads, fixed, method, iterations, optimize_below=below)
             t0 = time.perf_counter()
             nodes = smooth(mesh.nodes, mesh.quads, fixed, method, iterations, optimize_below=below)
             seconds = time.perf_counter() - t0
