@@ -152,6 +152,7 @@ stages:
         - src/freemesh/geom/sizefield.py
         - src/freemesh/io/domain_files.py
         - src/freemesh/io/files.py
+        - src/freemesh/io/gmsh_lock.py
         - src/freemesh/io/places.py
         - src/freemesh/io/policy_files.py
         - src/freemesh/io/project_domains.py
@@ -213,6 +214,7 @@ stages:
       - src/freemesh/geom/sizefield.py
       - src/freemesh/io/domain_files.py
       - src/freemesh/io/files.py
+      - src/freemesh/io/gmsh_lock.py
       - src/freemesh/io/places.py
       - src/freemesh/io/policy_files.py
       - src/freemesh/io/project_domains.py
@@ -249,6 +251,7 @@ stages:
       - src/freemesh/geom/quality.py
       - src/freemesh/io/domain_files.py
       - src/freemesh/io/files.py
+      - src/freemesh/io/gmsh_lock.py
       - src/freemesh/io/mesh_files.py
       - src/freemesh/io/places.py
       - src/freemesh/io/project_domains.py

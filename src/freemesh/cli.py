@@ -40,6 +40,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", type=Path, required=True)
     p.add_argument("--model", type=Path, default=None, help="policy file (default: shipped)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--size",
+        type=float,
+        default=None,
+        help="discretise every boundary curve at about this size (needed for CAD files)",
+    )
     p.add_argument("--odd-boundary", choices=["split", "error"], default="split")
     p.add_argument(
         "--no-cleanup",
@@ -153,12 +159,12 @@ def cmd_mesh(args: argparse.Namespace) -> int:
     from freemesh.extraction.attempts import mesh_until_done
     from freemesh.extraction.mesher import MesherConfig
     from freemesh.extraction.policy import MLPPolicy, load_shipped_policy
-    from freemesh.io.domain_files import load_domain
+    from freemesh.io.geometry_files import load_geometry
     from freemesh.io.mesh_files import SUPPORTED_EXTENSIONS, write_mesh
 
     check_output_path(args.output, SUPPORTED_EXTENSIONS)
     policy = MLPPolicy.load(args.model) if args.model else load_shipped_policy()
-    domain = load_domain(args.domain, odd_boundary=args.odd_boundary)
+    domain = load_geometry(args.domain, args.size, odd_boundary=args.odd_boundary)
     _warn(domain.warnings)
     mesh = mesh_until_done(domain, policy, MesherConfig(cleanup=args.cleanup), seed=args.seed)
     write_mesh(mesh, args.output)

@@ -33,7 +33,6 @@ finalises Gmsh, so do not use this while other code in the process holds a Gmsh 
 
 from __future__ import annotations
 
-import threading
 import time
 from dataclasses import dataclass
 from typing import Literal
@@ -44,16 +43,17 @@ from freemesh.errors import BaselineError, one_line
 from freemesh.geom.domain import Domain
 from freemesh.geom.mesh import Mesh
 from freemesh.io.domain_files import load_domain
+from freemesh.io.gmsh_lock import GMSH_LOCK
 from freemesh.io.project_domains import BASELINE_DOMAINS
 
 Method = Literal["blossom", "delquad", "fullquad"]
 
 #: ``Mesh.Algorithm`` for each method.
 GMSH_ALGORITHM: dict[str, int] = {"blossom": 5, "delquad": 8, "fullquad": 8}
-#: Methods subdivided to all quads: they mesh at twice the size the boundary asks for.
+#: Methods subdivided to all quads (every boundary segment split in two).
 _SUBDIVIDED = {"fullquad"}
 
-_GMSH_LOCK = threading.Lock()
+_GMSH_LOCK = GMSH_LOCK
 
 #: Gmsh element type codes (first-order elements).
 _GMSH_TRIANGLE = 2

@@ -166,7 +166,8 @@ def _is_number(v: Any, integral: bool) -> bool:
 # meshio formats
 
 
-def _to_meshio(mesh: Mesh):
+def to_meshio(mesh: Mesh):
+    """The mesh as a ``meshio.Mesh`` (z = 0; quads, then triangles)."""
     import meshio
 
     points = np.zeros((len(mesh.nodes), 3), dtype=np.float64)
@@ -182,7 +183,7 @@ def _to_meshio(mesh: Mesh):
 def _write_meshio(mesh: Mesh, tmp: Path, fmt: str) -> None:
     import meshio
 
-    m = _to_meshio(mesh)
+    m = to_meshio(mesh)
     kwargs: dict[str, Any] = {}
     if fmt == "gmsh22":
         kwargs["binary"] = False  # the contract says Gmsh 2.2 *ASCII*

@@ -1,0 +1,107 @@
+"""The Python API (CONTRACTS.md, "Python API"): ``freemesh.mesh(geometry, size=None, *,
+seed=0, cleanup=True, model=None)`` returning a :class:`Mesh` that writes, measures and draws
+itself.
+
+``geometry`` is a shapely Polygon (or a MultiPolygon of one polygon), a path to any geometry
+file (:mod:`freemesh.io.geometry_files`), or a list of rings, the outer first (each a sequence of
+``(x, y)``, either orientation). Bad input raises :class:`freemesh.DomainError` (a
+``ValueError``) with the one-line message the command line prints.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from freemesh.errors import DomainError
+from freemesh.geom.domain import Domain, parse_domain
+from freemesh.geom.mesh import Mesh as _Mesh
+
+
+@dataclass(frozen=True)
+class Mesh(_Mesh):
+    """A finished mesh: ``nodes`` (N, 2), ``quads`` (Q, 4) counter-clockwise, ``meta``."""
+
+    def write(self, path: str | Path) -> None:
+        """Write it in the format of the extension: .json, .msh, .vtu, .inp (atomically)."""
+        from freemesh.io.mesh_files import write_mesh
+
+        write_mesh(self, path)
+
+    def quality(self) -> dict[str, Any]:
+        """The dict of ``freemesh quality --json``."""
+        from freemesh.assess.metrics import mesh_quality
+
+        return mesh_quality(self)
+
+    def plot(self, path: str | Path) -> None:
+        """A PNG of the mesh, coloured by element quality."""
+        from freemesh.assess.plot import plot_mesh
+
+        plot_mesh(self, path)
+
+    def to_meshio(self):
+        """The mesh as a ``meshio.Mesh``."""
+        from freemesh.io.mesh_files import to_meshio
+
+        return to_meshio(self)
+
+
+def mesh(
+    geometry: Any,
+    size: float | None = None,
+    *,
+    seed: int = 0,
+    cleanup: bool = True,
+    model: str | Path | None = None,
+) -> Mesh:
+    """Mesh ``geometry`` with all quads (module docstring); ``size`` discretises its boundary at
+    about that size first (needed for CAD files), ``model`` names a policy file (default: the
+    shipped one)."""
+    from freemesh.extraction.attempts import mesh_until_done
+    from freemesh.extraction.mesher import MesherConfig
+    from freemesh.extraction.policy import MLPPolicy, load_shipped_policy
+
+    domain = as_domain(geometry, size)
+    policy = MLPPolicy.load(model) if model is not None else load_shipped_policy()
+    out = mesh_until_done(domain, policy, MesherConfig(cleanup=cleanup), seed=seed)
+    return Mesh(nodes=out.nodes, quads=out.quads, triangles=out.triangles, meta=out.meta)
+
+
+def as_domain(geometry: Any, size: float | None = None) -> Domain:
+    """The :class:`Domain` of any geometry the API takes."""
+    from freemesh.io.geometry_files import (
+        at_size,
+        check_count,
+        check_size,
+        load_geometry,
+        polygon_object,
+    )
+
+    if isinstance(geometry, str | Path):
+        return load_geometry(geometry, size)
+    if size is not None:
+        check_size(size)
+    kind = type(geometry).__name__
+    if kind == "MultiPolygon":
+        parts = list(geometry.geoms)
+        if len(parts) != 1:
+            raise DomainError(
+                f"a MultiPolygon of {len(parts)} polygons; several regions in one mesh are not "
+                "supported yet"
+            )
+        geometry, kind = parts[0], "Polygon"
+    if kind == "Polygon":
+        domain = parse_domain(polygon_object(geometry, "polygon"))
+    elif isinstance(geometry, list | tuple) and geometry:
+        try:
+            rings = [[[float(x), float(y)] for x, y in ring] for ring in geometry]
+        except (TypeError, ValueError):
+            raise DomainError("geometry must be a list of rings of (x, y) points") from None
+        domain = parse_domain({"name": "rings", "outer": rings[0], "holes": rings[1:]})
+    else:
+        raise DomainError(
+            f"geometry must be a shapely Polygon, a file path or a list of rings, not {kind}"
+        )
+    return at_size(check_count(domain, size), size) if size is not None else domain

@@ -1,0 +1,56 @@
+"""Boundaries discretised at a target size: segment counts per curve, corners kept.
+
+A polygon's rings are lists of corners (``(n, 2)`` arrays, either orientation; the order is
+kept). Every edge from one corner to the next is split evenly into ``round(length / size)``
+segments (at least one), and since an all-quad mesh needs an even number of boundary edges in
+all, when the total is odd one curve gets one segment more: the one whose segments then stay
+closest to ``size`` (by the ratio of lengths), so no segment is ever split alone.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: More boundary elements than this from a target size is refused (CONTRACTS.md: ``--size``
+#: implying more than 10^6 elements).
+MAX_ELEMENTS = 1_000_000
+
+
+def segment_counts(
+    lengths: np.ndarray, size: float, minimum: np.ndarray | None = None
+) -> np.ndarray:
+    """Segments per curve of the given lengths: ``round(length / size)``, at least ``minimum``
+    (1 by default), the total made even by one more segment on the curve it suits best."""
+    lengths = np.asarray(lengths, dtype=np.float64)
+    low = np.ones(len(lengths), dtype=np.int64) if minimum is None else np.asarray(minimum)
+    counts = np.maximum(low, np.rint(lengths / size).astype(np.int64))
+    if counts.sum() % 2:
+        # How far from the size each curve's segments would be with one more: |log(L/(n+1)/h)|.
+        after = np.abs(np.log(lengths / (counts + 1) / size))
+        counts[int(np.argmin(after))] += 1
+    return counts
+
+
+def discretise_polygon(rings: list[np.ndarray], size: float) -> list[np.ndarray]:
+    """Every ring's edges split into segments of about ``size``; the corners stay points, the
+    ring's order and first point are kept. The total number of segments is even."""
+    if not size > 0.0 or not np.isfinite(size):
+        raise ValueError(f"the size must be a positive number, not {size!r}")
+    rings = [np.asarray(r, dtype=np.float64) for r in rings]
+    edges = [np.roll(r, -1, axis=0) - r for r in rings]
+    lengths = np.concatenate([np.linalg.norm(e, axis=1) for e in edges])
+    counts = segment_counts(lengths, size)
+    out, at = [], 0
+    for ring, edge in zip(rings, edges, strict=True):
+        pts = []
+        for i in range(len(ring)):
+            t = np.arange(counts[at + i])[:, None] / counts[at + i]
+            pts.append(ring[i] + t * edge[i])
+        at += len(ring)
+        out.append(np.concatenate(pts))
+    return out
+
+
+def expected_elements(area: float, size: float) -> float:
+    """About how many quads of side ``size`` fill ``area``."""
+    return area / (size * size)

@@ -1,0 +1,190 @@
+"""Geometry inputs at a target size (issue 10, first part): segment counts, polygons, a STEP
+plate through Gmsh's OCC kernel, GeoJSON and WKT, the Python API, and their bad inputs."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import meshio
+import numpy as np
+import pytest
+
+import freemesh
+from freemesh.assess.metrics import mesh_quality
+from freemesh.cli import main
+from freemesh.geom.discretise import discretise_polygon, segment_counts
+from freemesh.geom.mesh import boundary_node_mask
+from freemesh.io.mesh_files import read_mesh
+
+H = 4.0
+
+
+def test_segment_counts_by_hand():
+    # round(10/4) = 2 (half to even), 2, round(5/4) = 1: five, odd. One more on a 10 makes its
+    # segments 3.33 (|log(3.33/4)| = 0.18), on the 5 they would be 2.5 (0.47): the first 10.
+    assert segment_counts(np.array([10.0, 10.0, 5.0]), 4.0).tolist() == [3, 2, 1]
+    assert segment_counts(np.array([0.1, 12.0]), 4.0).tolist() == [1, 3]
+    assert segment_counts(np.array([1.0]), 4.0, np.array([3])).tolist() == [4]
+
+
+def test_a_polygon_at_a_size_keeps_its_corners_and_an_even_count():
+    square = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]])
+    (ring,) = discretise_polygon([square], 3.0)
+    assert len(ring) == 12 and np.allclose(ring[::3], square)
+    seg = np.linalg.norm(np.roll(ring, -1, axis=0) - ring, axis=1)
+    assert np.allclose(seg, 10 / 3)
+    tri = np.array([[0.0, 0.0], [10.0, 0.0], [0.0, 5.0]])
+    assert len(discretise_polygon([tri], 4.0)[0]) % 2 == 0
+    with pytest.raises(ValueError):
+        discretise_polygon([square], 0.0)
+
+
+def _plate(path, with_holes: bool = True):
+    """The issue's plate: 100 x 60, corners rounded r = 8, holes r = 10 at (30, 30) and r = 7
+    at (72, 30), written by Gmsh's OCC kernel."""
+    import gmsh
+
+    from freemesh.io.gmsh_lock import GMSH_LOCK
+
+    with GMSH_LOCK:
+        gmsh.initialize(readConfigFiles=False, interruptible=False)
+        try:
+            gmsh.option.setNumber("General.Terminal", 0)
+            occ = gmsh.model.occ
+            plate = occ.addRectangle(0, 0, 0, 100, 60, roundedRadius=8)
+            if with_holes:
+                holes = [(2, occ.addDisk(30, 30, 0, 10, 10)), (2, occ.addDisk(72, 30, 0, 7, 7))]
+                occ.cut([(2, plate)], holes)
+            occ.synchronize()
+            gmsh.write(str(path))
+        finally:
+            gmsh.finalize()
+    return path
+
+
+def _distance_to_plate(p: np.ndarray) -> np.ndarray:
+    """Distance of points to the plate's exact boundary curves (rounded rectangle, two
+    circles)."""
+    x, y = p[:, 0], p[:, 1]
+    # The rounded rectangle: distance to the inner rectangle [8, 92] x [8, 52], minus 8.
+    dx = np.maximum(np.maximum(8 - x, x - 92), 0)
+    dy = np.maximum(np.maximum(8 - y, y - 52), 0)
+    outside = np.hypot(dx, dy)
+    inside = np.minimum.reduce([x - 8, 92 - x, y - 8, 52 - y])
+    rect = np.where((dx > 0) | (dy > 0), np.abs(outside - 8), np.abs(np.minimum(inside, 0) - 8))
+    rect = np.where((dx == 0) & (dy == 0), np.minimum.reduce([x, 100 - x, y, 60 - y]), rect)
+    c1 = np.abs(np.hypot(x - 30, y - 30) - 10)
+    c2 = np.abs(np.hypot(x - 72, y - 30) - 7)
+    return np.minimum.reduce([rect, c1, c2])
+
+
+def test_the_step_plate_at_size_4(tmp_path, capsys):
+    step = _plate(tmp_path / "plate.step")
+    out = tmp_path / "m.json"
+    assert main(["mesh", str(step), "--size", str(H), "-o", str(out)]) == 0
+    mesh = read_mesh(out)
+    q = mesh_quality(mesh)
+    assert q["triangles"] == 0 and q["non_convex_quads"] == 0 and q["min_scaled_jacobian"] > 0
+    boundary = mesh.nodes[boundary_node_mask(len(mesh.nodes), mesh.quads, mesh.triangles)]
+    assert _distance_to_plate(boundary).max() < 1e-6 * H
+    exact = 100 * 60 - (4 - math.pi) * 8**2 - math.pi * (10**2 + 7**2)
+    assert abs(mesh.area() - exact) < 0.01 * exact
+    assert 0.6 * exact / H**2 <= q["quads"] <= 1.6 * exact / H**2
+    edges = np.sort(np.c_[mesh.quads.ravel(), np.roll(mesh.quads, -1, axis=1).ravel()], axis=1)
+    uniq, count = np.unique(edges, axis=0, return_counts=True)
+    outer = uniq[count == 1]
+    lengths = np.linalg.norm(mesh.nodes[outer[:, 0]] - mesh.nodes[outer[:, 1]], axis=1)
+    assert abs(lengths.mean() - H) < 0.25 * H
+
+
+def test_bad_cad_inputs_are_one_line_errors_and_no_file(tmp_path, capsys):
+    step = _plate(tmp_path / "plate.step")
+    empty = tmp_path / "empty.step"
+    empty.write_text("")
+    garbage = tmp_path / "garbage.step"
+    garbage.write_text("ISO-10303-21;\nthis is not a step file\n")
+    out = tmp_path / "m.json"
+    cases = [
+        ([str(step)], "give the element size"),
+        ([str(step), "--size", "-1"], "positive"),
+        ([str(step), "--size", "0"], "positive"),
+        ([str(step), "--size", "nan"], "positive"),
+        ([str(step), "--size", "0.001"], "more than 1,000,000"),
+        ([str(empty), "--size", "4"], "cannot read"),
+        ([str(garbage), "--size", "4"], "cannot read"),
+        ([str(tmp_path / "missing.step"), "--size", "4"], "no such file"),
+    ]
+    for argv, words in cases:
+        code = main(["mesh", *argv, "-o", str(out)])
+        err = capsys.readouterr().err
+        assert code == 2, argv
+        assert len(err.strip().splitlines()) == 1 and err.startswith("error: "), err
+        assert words in err, (argv, err)
+        assert not out.exists()
+
+
+def test_geojson_and_wkt_polygons(tmp_path, capsys):
+    square = [[0, 0], [6, 0], [6, 4], [0, 4], [0, 0]]
+    hole = [[2, 1], [2, 3], [4, 3], [4, 1], [2, 1]]
+    feature = {
+        "type": "Feature",
+        "properties": {"name": "plate"},
+        "geometry": {"type": "Polygon", "coordinates": [square, hole]},
+    }
+    gj = tmp_path / "p.geojson"
+    gj.write_text(json.dumps({"type": "FeatureCollection", "features": [feature]}))
+    wkt = tmp_path / "p.wkt"
+    wkt.write_text("POLYGON ((0 0, 6 0, 6 4, 0 4, 0 0), (2 1, 2 3, 4 3, 4 1, 2 1))")
+    for path in (gj, wkt):
+        out = tmp_path / f"{path.stem}{path.suffix}.json"
+        assert main(["mesh", str(path), "--size", "0.5", "-o", str(out)]) == 0
+        mesh = read_mesh(out)
+        assert len(mesh.triangles) == 0 and abs(mesh.area() - 20.0) < 1e-9
+        assert mesh_quality(mesh)["non_convex_quads"] == 0
+    assert json.loads((tmp_path / "p.geojson.json").read_text())["meta"]["domain"] == "plate"
+    # Not polygonal, and several polygons (regions: not yet): refused in one line, no file.
+    line = tmp_path / "line.geojson"
+    line.write_text(json.dumps({"type": "LineString", "coordinates": [[0, 0], [1, 1]]}))
+    two = tmp_path / "two.geojson"
+    two.write_text(
+        json.dumps({"type": "MultiPolygon", "coordinates": [[square], [[[7, 0], [8, 0], [8, 1]]]]})
+    )
+    for path, words in ((line, "not a polygon"), (two, "2 polygons")):
+        out = tmp_path / "x.json"
+        assert main(["mesh", str(path), "--size", "1", "-o", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: ") and words in err and not out.exists()
+
+
+def test_the_python_api_meshes_a_shapely_polygon_and_writes_msh(tmp_path):
+    from shapely.geometry import Polygon
+
+    poly = Polygon([(0, 0), (10, 0), (10, 6), (0, 6)], [[(3, 2), (3, 4), (5, 4), (5, 2)]])
+    m = freemesh.mesh(poly, size=1.0)
+    assert isinstance(m, freemesh.Mesh) and len(m.triangles) == 0
+    assert abs(m.area() - poly.area) < 1e-9
+    m.write(tmp_path / "x.msh")
+    back = meshio.read(tmp_path / "x.msh")
+    assert set(back.cells_dict) == {"quad"} and len(back.cells_dict["quad"]) == len(m.quads)
+    assert m.quality()["quads"] == len(m.quads)
+    assert m.to_meshio().cells_dict["quad"].shape == (len(m.quads), 4)
+    # A list of rings, and the same file path the command line takes.
+    rings = freemesh.mesh([[(0, 0), (4, 0), (4, 2), (0, 2)]], size=0.5, cleanup=False)
+    assert abs(rings.area() - 8.0) < 1e-9
+    with pytest.raises(freemesh.DomainError, match="positive"):
+        freemesh.mesh(poly, size=-1.0)
+    with pytest.raises(ValueError, match="geometry must be"):
+        freemesh.mesh(42)
+
+
+def test_the_readme_python_example_runs(tmp_path, monkeypatch):
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    section = readme.split("## Python API", 1)[1]
+    code = section.split("```python", 1)[1].split("```", 1)[0]
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, "README.md", "exec"), {})
+    assert (tmp_path / "plate.msh").is_file() and (tmp_path / "plate.png").is_file()
+    assert set(meshio.read(tmp_path / "plate.msh").cells_dict) == {"quad"}
