@@ -188,3 +188,80 @@ def test_the_readme_python_example_runs(tmp_path, monkeypatch):
     exec(compile(code, "README.md", "exec"), {})
     assert (tmp_path / "plate.msh").is_file() and (tmp_path / "plate.png").is_file()
     assert set(meshio.read(tmp_path / "plate.msh").cells_dict) == {"quad"}
+
+
+def _dxf_part(path):
+    """An 80 x 50 plate whose right side is a bulge arc (bulge 0.5: centre (61.25, 25), radius
+    31.25) with a circular hole r = 8 at (30, 25), written by ezdxf."""
+    import ezdxf
+
+    doc = ezdxf.new()
+    msp = doc.modelspace()
+    corners = [(0, 0, 0, 0, 0), (80, 0, 0, 0, 0.5), (80, 50, 0, 0, 0), (0, 50, 0, 0, 0)]
+    msp.add_lwpolyline(corners, format="xyseb", close=True)
+    msp.add_circle((30, 25), 8)
+    doc.saveas(path)
+    return path
+
+
+def test_the_dxf_part_at_size_4(tmp_path):
+    part = _dxf_part(tmp_path / "part.dxf")
+    out = tmp_path / "d.json"
+    assert main(["mesh", str(part), "--size", str(H), "-o", str(out)]) == 0
+    mesh = read_mesh(out)
+    q = mesh_quality(mesh)
+    assert q["triangles"] == 0 and q["non_convex_quads"] == 0 and q["min_scaled_jacobian"] > 0
+    b = mesh.nodes[boundary_node_mask(len(mesh.nodes), mesh.quads, mesh.triangles)]
+    x, y = b[:, 0], b[:, 1]
+    on = np.minimum.reduce(
+        [
+            np.where((x >= 0) & (x <= 80), np.abs(y), np.inf),
+            np.where((x >= 0) & (x <= 80), np.abs(y - 50), np.inf),
+            np.where((y >= 0) & (y <= 50), np.abs(x), np.inf),
+            np.where(x >= 80, np.abs(np.hypot(x - 61.25, y - 25) - 31.25), np.inf),
+            np.abs(np.hypot(x - 30, y - 25) - 8),
+        ]
+    )
+    assert on.max() < 1e-6 * H
+    theta = 4 * math.atan(0.5)
+    exact = 80 * 50 + 31.25**2 / 2 * (theta - math.sin(theta)) - math.pi * 8**2
+    assert abs(mesh.area() - exact) < 0.01 * exact
+    assert 0.6 * exact / H**2 <= q["quads"] <= 1.6 * exact / H**2
+    edges = np.sort(np.c_[mesh.quads.ravel(), np.roll(mesh.quads, -1, axis=1).ravel()], axis=1)
+    uniq, count = np.unique(edges, axis=0, return_counts=True)
+    outer = uniq[count == 1]
+    lengths = np.linalg.norm(mesh.nodes[outer[:, 0]] - mesh.nodes[outer[:, 1]], axis=1)
+    assert abs(lengths.mean() - H) < 0.25 * H
+
+
+def test_bad_dxf_inputs(tmp_path, capsys):
+    import ezdxf
+
+    doc = ezdxf.new()
+    doc.modelspace().add_line((0, 0), (10, 0))
+    doc.modelspace().add_line((10, 0), (10, 5))
+    open_dxf = tmp_path / "open.dxf"
+    doc.saveas(open_dxf)
+    empty = tmp_path / "empty.dxf"
+    ezdxf.new().saveas(empty)
+    junk = tmp_path / "junk.dxf"
+    junk.write_text("not a dxf\n")
+    crossing = tmp_path / "crossing.dxf"
+    doc = ezdxf.new()
+    doc.modelspace().add_lwpolyline([(0, 0), (10, 0), (10, 10), (0, 10)], close=True)
+    doc.modelspace().add_circle((10, 5), 2)
+    doc.saveas(crossing)
+    out = tmp_path / "x.json"
+    for path, words in (
+        (open_dxf, "do not close"),
+        (empty, "no closed contour"),
+        (junk, "cannot read DXF"),
+        (crossing, "hole"),
+        (_dxf_part(tmp_path / "p.dxf"), "give the element size"),
+    ):
+        argv = ["mesh", str(path), "-o", str(out)] + ([] if path.stem == "p" else ["--size", "1"])
+        assert main(argv) == 2, path
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1 and err.startswith("error: "), err
+        assert words in err, (path, err)
+        assert not out.exists()

@@ -6,7 +6,8 @@
   MULTIPOLYGON (read by shapely). One polygon only so far: several (regions of one mesh) are
   refused with a clear message;
 - ``.step``/``.stp``/``.iges``/``.igs``/``.brep``/``.geo``: a planar face through Gmsh's OCC
-  kernel (:mod:`freemesh.io.cad`); these need a size.
+  kernel (:mod:`freemesh.io.cad`); ``.dxf``: closed contours (:mod:`freemesh.io.dxf`); these
+  need a size.
 
 With ``size`` every boundary curve is discretised at about that size, corners kept
 (:func:`freemesh.geom.discretise.discretise_polygon`); without it a polygon keeps its points as
@@ -27,6 +28,7 @@ from freemesh.geom.discretise import MAX_ELEMENTS, discretise_polygon, expected_
 from freemesh.geom.domain import Domain, OddBoundary, parse_domain
 from freemesh.io.cad import CAD_EXTENSIONS, load_cad
 from freemesh.io.domain_files import load_domain
+from freemesh.io.dxf import load_dxf
 
 #: Extensions read as polygons by shapely.
 SHAPELY_EXTENSIONS = (".geojson", ".wkt")
@@ -40,15 +42,15 @@ def load_geometry(
     ext = p.suffix.lower()
     if size is not None:
         check_size(size)
-    if ext in CAD_EXTENSIONS:
+    if ext in CAD_EXTENSIONS or ext == ".dxf":
         if size is None:
             raise DomainError(f"'{p}' is a CAD file: give the element size with --size")
-        domain = load_cad(p, size)
+        domain = load_dxf(p, size) if ext == ".dxf" else load_cad(p, size)
     elif ext in SHAPELY_EXTENSIONS:
         domain = parse_domain(_shapely_rings(p), default_name=p.stem, odd_boundary=odd_boundary)
     else:
         domain = load_domain(p, odd_boundary=odd_boundary)
-    if size is None or ext in CAD_EXTENSIONS:
+    if size is None or ext in CAD_EXTENSIONS or ext == ".dxf":
         return check_count(domain, size)
     return at_size(check_count(domain, size), size)
 
