@@ -2,7 +2,8 @@
 meshing the same CAD file at the same size with its own discretisation.
 
 The part is the issue's plate (100 x 60, corners rounded r = 8, holes r = 10 at (30, 30) and
-r = 7 at (72, 30)), written as STEP by Gmsh's OCC kernel; or any STEP/IGES/BREP files given.
+r = 7 at (72, 30)), written as STEP by Gmsh's OCC kernel; or any STEP/IGES/BREP/DXF files given
+(Gmsh reads no DXF: its contours are handed to Gmsh as the same OCC lines and circle arcs).
 Gmsh: OCC import, ``Mesh.MeshSizeMin = Mesh.MeshSizeMax = H``, ``Mesh.Algorithm = 8``, Blossom
 recombination (quad-dominant: triangles may stay). Printed per part and size: the seven metrics,
 quads and triangles, worst scaled Jacobian, seconds (FreeMesh: reading, discretising, meshing
@@ -26,6 +27,7 @@ import freemesh
 from freemesh.assess.evaluation import SEVEN
 from freemesh.assess.metrics import mesh_quality
 from freemesh.geom.mesh import Mesh
+from freemesh.io.dxf import read_contours
 from freemesh.io.gmsh_lock import GMSH_LOCK
 
 
@@ -47,6 +49,38 @@ def write_plate(path: Path) -> Path:
     return path
 
 
+def _occ_from_dxf(gmsh, path: Path) -> None:
+    """The DXF drawing's contours as OCC curves and one plane surface (Gmsh reads no DXF):
+    segments as lines, arcs as circle arcs of at most 90 degrees each."""
+    occ = gmsh.model.occ
+    loops = []
+    for contour in read_contours(path):
+        curves = []
+        for x0, y0, x1, y1, cx, cy, a0, sweep, r in contour:
+            if not r:
+                curves.append(occ.addLine(occ.addPoint(x0, y0, 0), occ.addPoint(x1, y1, 0)))
+                continue
+            parts = max(1, int(np.ceil(abs(sweep) / (np.pi / 2) - 1e-9)))
+            centre = occ.addPoint(cx, cy, 0)
+            for k in range(parts):
+                a, b = a0 + sweep * k / parts, a0 + sweep * (k + 1) / parts
+                start = occ.addPoint(cx + r * np.cos(a), cy + r * np.sin(a), 0)
+                end = occ.addPoint(cx + r * np.cos(b), cy + r * np.sin(b), 0)
+                curves.append(occ.addCircleArc(start, centre, end))
+        loops.append(occ.addCurveLoop(curves))
+    occ.synchronize()
+    areas = []
+    for loop in loops:
+        face = occ.addPlaneSurface([loop])
+        occ.synchronize()
+        areas.append(occ.getMass(2, face))
+        occ.remove([(2, face)])
+    order = np.argsort(areas)[::-1]
+    occ.addPlaneSurface([loops[k] for k in order])
+    occ.removeAllDuplicates()
+    occ.synchronize()
+
+
 def gmsh_delquad(path: Path, size: float) -> tuple[Mesh, float]:
     import gmsh
 
@@ -55,7 +89,10 @@ def gmsh_delquad(path: Path, size: float) -> tuple[Mesh, float]:
         try:
             gmsh.option.setNumber("General.Terminal", 0)
             gmsh.option.setNumber("General.NumThreads", 1)
-            gmsh.model.occ.importShapes(str(path))
+            if path.suffix.lower() == ".dxf":
+                _occ_from_dxf(gmsh, path)
+            else:
+                gmsh.model.occ.importShapes(str(path))
             gmsh.model.occ.synchronize()
             for name, value in (("Mesh.MeshSizeMin", size), ("Mesh.MeshSizeMax", size),
                                 ("Mesh.Algorithm", 8), ("Mesh.RecombineAll", 1),

@@ -29,9 +29,20 @@ Piece = tuple[float, float, float, float, float, float, float, float, float]
 
 def load_dxf(path: str | Path, size: float) -> Domain:
     """The drawing's closed contours as a :class:`Domain` at about ``size`` (module docstring)."""
+    p = Path(path)
+    rings = _discretise(read_contours(p), size)
+    areas = [abs(_signed_area(r)) for r in rings]
+    outer = int(np.argmax(areas))
+    holes = [r.tolist() for k, r in enumerate(rings) if k != outer]
+    return parse_domain(
+        {"name": p.stem, "outer": rings[outer].tolist(), "holes": holes}, odd_boundary="error"
+    )
+
+
+def read_contours(p: Path) -> list[list[Piece]]:
+    """The drawing's closed contours, each a list of pieces end to end."""
     import ezdxf
 
-    p = Path(path)
     if not p.is_file():
         raise DomainError(f"cannot read '{p}': no such file")
     try:
@@ -55,13 +66,7 @@ def load_dxf(path: str | Path, size: float) -> Domain:
     if not contours:
         raise DomainError(f"DXF file '{p}' has no closed contour (closed polylines, circles, "
                           "or lines and arcs that meet)")  # fmt: skip
-    rings = _discretise(contours, size)
-    areas = [abs(_signed_area(r)) for r in rings]
-    outer = int(np.argmax(areas))
-    holes = [r.tolist() for k, r in enumerate(rings) if k != outer]
-    return parse_domain(
-        {"name": p.stem, "outer": rings[outer].tolist(), "holes": holes}, odd_boundary="error"
-    )
+    return contours
 
 
 def _polyline(points: list[tuple[float, float, float]]) -> list[Piece]:
