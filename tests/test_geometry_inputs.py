@@ -63,6 +63,14 @@ def _plate(path, with_holes: bool = True):
     return path
 
 
+def _boundary_edge_lengths(mesh) -> np.ndarray:
+    """Lengths of the edges that only one quad uses."""
+    edges = np.sort(np.c_[mesh.quads.ravel(), np.roll(mesh.quads, -1, axis=1).ravel()], axis=1)
+    uniq, count = np.unique(edges, axis=0, return_counts=True)
+    outer = uniq[count == 1]
+    return np.linalg.norm(mesh.nodes[outer[:, 0]] - mesh.nodes[outer[:, 1]], axis=1)
+
+
 def _distance_to_plate(p: np.ndarray) -> np.ndarray:
     """Distance of points to the plate's exact boundary curves (rounded rectangle, two
     circles)."""
@@ -91,11 +99,7 @@ def test_the_step_plate_at_size_4(tmp_path, capsys):
     exact = 100 * 60 - (4 - math.pi) * 8**2 - math.pi * (10**2 + 7**2)
     assert abs(mesh.area() - exact) < 0.01 * exact
     assert 0.6 * exact / H**2 <= q["quads"] <= 1.6 * exact / H**2
-    edges = np.sort(np.c_[mesh.quads.ravel(), np.roll(mesh.quads, -1, axis=1).ravel()], axis=1)
-    uniq, count = np.unique(edges, axis=0, return_counts=True)
-    outer = uniq[count == 1]
-    lengths = np.linalg.norm(mesh.nodes[outer[:, 0]] - mesh.nodes[outer[:, 1]], axis=1)
-    assert abs(lengths.mean() - H) < 0.25 * H
+    assert abs(_boundary_edge_lengths(mesh).mean() - H) < 0.25 * H
 
 
 def test_bad_cad_inputs_are_one_line_errors_and_no_file(tmp_path, capsys):
@@ -227,11 +231,7 @@ def test_the_dxf_part_at_size_4(tmp_path):
     exact = 80 * 50 + 31.25**2 / 2 * (theta - math.sin(theta)) - math.pi * 8**2
     assert abs(mesh.area() - exact) < 0.01 * exact
     assert 0.6 * exact / H**2 <= q["quads"] <= 1.6 * exact / H**2
-    edges = np.sort(np.c_[mesh.quads.ravel(), np.roll(mesh.quads, -1, axis=1).ravel()], axis=1)
-    uniq, count = np.unique(edges, axis=0, return_counts=True)
-    outer = uniq[count == 1]
-    lengths = np.linalg.norm(mesh.nodes[outer[:, 0]] - mesh.nodes[outer[:, 1]], axis=1)
-    assert abs(lengths.mean() - H) < 0.25 * H
+    assert abs(_boundary_edge_lengths(mesh).mean() - H) < 0.25 * H
 
 
 def test_bad_dxf_inputs(tmp_path, capsys):
