@@ -265,3 +265,31 @@ def test_bad_dxf_inputs(tmp_path, capsys):
         assert len(err.strip().splitlines()) == 1 and err.startswith("error: "), err
         assert words in err, (path, err)
         assert not out.exists()
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_a_batch_writes_one_mesh_per_input_and_reports_the_bad_one(tmp_path, capsys, jobs):
+    from pathlib import Path
+
+    domains = Path(__file__).resolve().parents[1] / "domains"
+    a, b, bad = tmp_path / "a.json", tmp_path / "b.json", tmp_path / "bad.json"
+    a.write_text((domains / "pentagon.json").read_text())
+    b.write_text((domains / "wedge.json").read_text())
+    bad.write_text("[[0, 0], [1, 1]]")
+    out = tmp_path / "out"
+    argv = ["mesh", str(a), str(b), str(bad), "-o", str(out), "--format", "msh"]
+    assert main([*argv, "--jobs", str(jobs)]) == 1
+    captured = capsys.readouterr()
+    assert sorted(p.name for p in out.iterdir()) == ["a.msh", "b.msh"]
+    assert set(meshio.read(out / "a.msh").cells_dict) == {"quad"}
+    errors = [line for line in captured.err.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and "bad.json" in errors[0]
+    assert captured.out.count("ok: ") == 2
+    # All good: exit 0. Bad usage: exit 2, nothing written.
+    assert main(["mesh", str(a), str(b), "-o", str(tmp_path / "out2")]) == 0
+    assert sorted(p.name for p in (tmp_path / "out2").iterdir()) == ["a.json", "b.json"]
+    capsys.readouterr()
+    (tmp_path / "file.txt").write_text("")
+    for extra in (["-o", str(tmp_path / "file.txt")], ["-o", str(out), "--jobs", "0"]):
+        assert main(["mesh", str(a), str(b), *extra]) == 2
+        assert capsys.readouterr().err.startswith("error: ")

@@ -20,7 +20,10 @@ ALLOWED = {
     "learn": {"geom", "io", "extraction"},
     "assess": {"geom", "io", "extraction"},
     "pipeline": {"geom", "io", "extraction", "learn", "assess"},
-    "cli": {"geom", "io", "extraction", "learn", "assess", "pipeline"},
+    # The user-facing layer: the Python API, batches, the command line.
+    "api": {"geom", "io", "extraction", "assess"},
+    "batch": {"geom", "io", "extraction"},
+    "cli": {"geom", "io", "extraction", "learn", "assess", "pipeline", "api", "batch"},
 }
 
 

@@ -36,8 +36,14 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("mesh", help="mesh a domain with all quads (the learned policy)")
-    p.add_argument("domain", type=Path)
-    p.add_argument("-o", "--output", type=Path, required=True)
+    p.add_argument("domain", type=Path, nargs="+", help="one input, or several (batch)")
+    p.add_argument(
+        "-o", "--output", type=Path, required=True, help="the mesh file; a directory for several"
+    )
+    p.add_argument("--format", choices=["json", "msh", "vtu", "inp"], default="json",
+                   help="output format of a batch (default json)")  # fmt: skip
+    p.add_argument("--jobs", type=int, default=1, help="processes for a batch (default 1)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--model", type=Path, default=None, help="policy file (default: shipped)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
@@ -162,13 +168,47 @@ def cmd_mesh(args: argparse.Namespace) -> int:
     from freemesh.io.geometry_files import load_geometry
     from freemesh.io.mesh_files import SUPPORTED_EXTENSIONS, write_mesh
 
+    if len(args.domain) > 1:
+        return _mesh_batch(args)
+    (source,) = args.domain
     check_output_path(args.output, SUPPORTED_EXTENSIONS)
     policy = MLPPolicy.load(args.model) if args.model else load_shipped_policy()
-    domain = load_geometry(args.domain, args.size, odd_boundary=args.odd_boundary)
+    domain = load_geometry(source, args.size, odd_boundary=args.odd_boundary)
     _warn(domain.warnings)
     mesh = mesh_until_done(domain, policy, MesherConfig(cleanup=args.cleanup), seed=args.seed)
     write_mesh(mesh, args.output)
     return 0
+
+
+def _mesh_batch(args: argparse.Namespace) -> int:
+    from freemesh import batch
+
+    out = args.output
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"cannot write into '{out}': several inputs need -o to name a directory")
+    if args.jobs < 1:
+        raise UsageError(f"--jobs must be at least 1, not {args.jobs}")
+    stems = [p.stem for p in args.domain]
+    twice = sorted({s for s in stems if stems.count(s) > 1})
+    if twice:
+        raise UsageError(f"two inputs would both write '{twice[0]}.{args.format}'")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"cannot create directory '{out}': {exc.strerror}") from None
+    jobs = [
+        batch.Job(
+            p,
+            out / f"{p.stem}.{args.format}",
+            args.size,
+            args.model,
+            args.seed,
+            args.cleanup,
+            args.odd_boundary,
+        )
+        for p in args.domain
+    ]
+    return batch.run(jobs, args.jobs, args.quiet)
 
 
 def cmd_baseline(args: argparse.Namespace) -> int:

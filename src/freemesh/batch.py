@@ -1,0 +1,84 @@
+"""Meshing many inputs in one command (CONTRACTS.md: ``freemesh mesh IN... -o DIR --format
+json|msh|vtu|inp [--jobs N]``): one output per input, named by its stem, in ``DIR``.
+
+Each input is meshed as ``freemesh mesh IN -o DIR/STEM.FORMAT`` would mesh it; one that fails
+gets its own ``error:`` line (and no output file) and the others go on. With ``jobs`` above one
+the inputs are meshed in separate processes. A progress bar (tqdm, on standard error) runs when
+standard error is a terminal and not ``quiet``; one line per input is printed as it finishes.
+"""
+
+from __future__ import annotations
+
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+from freemesh.errors import FreeMeshError, MeshingError, one_line
+
+
+@dataclass(frozen=True)
+class Job:
+    """One input and where its mesh goes, with the meshing options."""
+
+    source: Path
+    target: Path
+    size: float | None
+    model: Path | None
+    seed: int
+    cleanup: bool
+    odd_boundary: str
+
+
+def mesh_one(job: Job) -> tuple[bool, str]:
+    """Mesh one input: (succeeded, the line to print)."""
+    import time
+
+    from freemesh.extraction.attempts import mesh_until_done
+    from freemesh.extraction.mesher import MesherConfig
+    from freemesh.extraction.policy import MLPPolicy, load_shipped_policy
+    from freemesh.io.geometry_files import load_geometry
+    from freemesh.io.mesh_files import write_mesh
+
+    t0 = time.perf_counter()
+    try:
+        policy = MLPPolicy.load(job.model) if job.model else load_shipped_policy()
+        domain = load_geometry(job.source, job.size, odd_boundary=job.odd_boundary)
+        mesh = mesh_until_done(domain, policy, MesherConfig(cleanup=job.cleanup), seed=job.seed)
+        write_mesh(mesh, job.target)
+    except FreeMeshError as exc:
+        prefix = "meshing failed: " if isinstance(exc, MeshingError) else ""
+        return False, f"error: {job.source}: {prefix}{one_line(exc)}"
+    except Exception as exc:  # one bad input must not stop the others
+        return False, f"error: {job.source}: internal error: {type(exc).__name__}: {one_line(exc)}"
+    warn = "".join(f" (warning: {one_line(w)})" for w in domain.warnings)
+    return True, (
+        f"ok: {job.source} -> {job.target}: {len(mesh.quads)} quads, "
+        f"{time.perf_counter() - t0:.2f} s{warn}"
+    )
+
+
+def run(jobs: list[Job], workers: int = 1, quiet: bool = False) -> int:
+    """Mesh every job; 0 when all succeeded, 1 when any failed."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(jobs), unit="input", file=sys.stderr,
+               disable=quiet or not sys.stderr.isatty())  # fmt: skip
+    failed = 0
+
+    def report(result: tuple[bool, str]) -> None:
+        nonlocal failed
+        ok, line = result
+        failed += not ok
+        bar.write(line, file=sys.stdout if ok else sys.stderr)
+        bar.update(1)
+
+    if workers > 1 and len(jobs) > 1:
+        with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
+            for result in pool.map(mesh_one, jobs):
+                report(result)
+    else:
+        for job in jobs:
+            report(mesh_one(job))
+    bar.close()
+    return 1 if failed else 0
