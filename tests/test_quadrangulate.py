@@ -267,7 +267,10 @@ def skinny_loops(draw) -> np.ndarray:
     corners = np.asarray(strip.exterior.coords)[:-1]
     corners = corners if planar.signed_area(corners) > 0 else corners[::-1].copy()
     loop = subdivided(corners, [rng.uniform(0.1, 0.5)] * len(corners))
+    # Simple as quadrangulate_loop sees it, moved to its centroid: a strip end subdivided into
+    # points collinear to 1e-9 can cross itself by round-off there and not here (CI found one).
     assume(not planar.ring_self_crossings(loop))
+    assume(not planar.ring_self_crossings(loop - loop.mean(axis=0)))
     return loop
 
 
