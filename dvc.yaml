@@ -36,6 +36,7 @@ stages:
       - src/freemesh/io/episodes.py
       - src/freemesh/io/files.py
       - src/freemesh/io/places.py
+      - src/freemesh/io/progress.py
       - src/freemesh/io/project_domains.py
       - src/freemesh/learn/a2c.py
       - src/freemesh/learn/env.py
@@ -102,6 +103,7 @@ stages:
       - src/freemesh/io/files.py
       - src/freemesh/io/places.py
       - src/freemesh/io/policy_files.py
+      - src/freemesh/io/progress.py
       - src/freemesh/learn/fnn.py
       - src/freemesh/pipeline/config.py
       - src/freemesh/pipeline/stages/common.py
@@ -155,6 +157,7 @@ stages:
         - src/freemesh/io/gmsh_lock.py
         - src/freemesh/io/places.py
         - src/freemesh/io/policy_files.py
+        - src/freemesh/io/progress.py
         - src/freemesh/io/project_domains.py
         - src/freemesh/learn/evolve.py
         - src/freemesh/learn/experience.py
@@ -217,6 +220,7 @@ stages:
       - src/freemesh/io/gmsh_lock.py
       - src/freemesh/io/places.py
       - src/freemesh/io/policy_files.py
+      - src/freemesh/io/progress.py
       - src/freemesh/io/project_domains.py
       - src/freemesh/pipeline/config.py
       - src/freemesh/pipeline/rounds.py

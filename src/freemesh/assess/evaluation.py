@@ -30,6 +30,7 @@ from freemesh.extraction.mesher import MesherConfig
 from freemesh.geom.generate import refine
 from freemesh.geom.mesh import Mesh
 from freemesh.io.domain_files import load_domain
+from freemesh.io.progress import progress
 from freemesh.io.project_domains import TEST_DOMAINS, VALIDATION_DOMAINS
 
 #: Whether a higher value is better, per metric (stretch as Verdict defines it).
@@ -90,7 +91,7 @@ def evaluate_domains(
     mesher = mesher or MesherConfig()
     raw_cfg = replace(mesher, cleanup=False)
     rows, meshes = [], {}
-    for path in paths:
+    for path in progress(paths, "evaluation", unit="domain"):
 
         def freemesh(p=path) -> list[Mesh]:
             raw = mesh_until_done(load_domain(p), policy, raw_cfg)

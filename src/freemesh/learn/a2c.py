@@ -40,6 +40,7 @@ from freemesh.extraction.rules import Rule, Tolerances
 from freemesh.geom.domain import Domain
 from freemesh.io.domain_files import load_domain
 from freemesh.io.files import atomic_write
+from freemesh.io.progress import progress
 from freemesh.io.project_domains import TRAINING_DOMAINS
 from freemesh.learn.env import MeshEnv
 
@@ -203,7 +204,7 @@ def train(
             domains, cfg.max_steps, cfg.rule_head, cfg.action_limit, cfg.tolerances, cfg.auto_close
         )
         records = []
-        for episode in range(cfg.episodes):
+        for episode in progress(range(cfg.episodes), "A2C episodes", unit="episode"):
             record = _run_episode(env, model, optimizer, rng, cfg, episode)
             records.append(record)
             if log is not None:

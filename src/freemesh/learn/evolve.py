@@ -41,6 +41,7 @@ from freemesh.geom.mesh import Mesh, boundary_node_mask, node_valence
 from freemesh.geom.quality import element_quality
 from freemesh.geom.sizefield import SizeField, pulled_unit
 from freemesh.io.domain_files import load_domain
+from freemesh.io.progress import progress
 from freemesh.io.project_domains import EVOLUTION_DOMAINS, VALIDATION_DOMAINS
 from freemesh.learn.experience import ExtractionConfig, extract_samples
 from freemesh.learn.fnn import FNNConfig, sample_origins, train_fnn
@@ -232,7 +233,7 @@ def evolve_round(
     mesher_cfg = replace(mesher, choose=cfg.search)
     meshed = []
     total = valid = failed = 0
-    for domain in domains:
+    for domain in progress(domains, f"evolution round {round_index}", unit="domain"):
         try:
             mesh = mesh_domain(domain, policy, mesher_cfg)
         except MeshingError as exc:

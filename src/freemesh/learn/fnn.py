@@ -32,6 +32,7 @@ from torch import nn
 from freemesh.extraction.policy import MLPPolicy, n_outputs, split_outputs
 from freemesh.extraction.rules import Rule
 from freemesh.extraction.state import STATE_COLUMNS
+from freemesh.io.progress import progress
 
 #: Rule logits of the classify head: one per rule, whichever the samples hold.
 N_RULES = len(Rule)
@@ -153,7 +154,7 @@ def train_fnn(
     gen = torch.Generator().manual_seed(cfg.seed)
     best = (math.inf, None, -1)
     history: list[dict] = []
-    for epoch in range(cfg.max_epochs):
+    for epoch in progress(range(cfg.max_epochs), "FNN epochs", unit="epoch"):
         net.train()
         order = torch.from_numpy(tr_idx)[torch.randperm(len(tr_idx), generator=gen)]
         total = 0.0
