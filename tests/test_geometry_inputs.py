@@ -293,3 +293,22 @@ def test_a_batch_writes_one_mesh_per_input_and_reports_the_bad_one(tmp_path, cap
     for extra in (["-o", str(tmp_path / "file.txt")], ["-o", str(out), "--jobs", "0"]):
         assert main(["mesh", str(a), str(b), *extra]) == 2
         assert capsys.readouterr().err.startswith("error: ")
+
+
+def test_progress_bars_only_on_a_terminal(monkeypatch, capsys):
+    import io
+
+    from freemesh.io import progress as bars
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    monkeypatch.setattr("sys.stderr", io.StringIO())
+    assert not bars.enabled() and list(bars.progress(range(3), "x")) == [0, 1, 2]
+    terminal = Terminal()
+    monkeypatch.setattr("sys.stderr", terminal)
+    assert bars.enabled() and list(bars.progress(range(3), "counting")) == [0, 1, 2]
+    assert "counting" in terminal.getvalue()
+    monkeypatch.setenv("FREEMESH_PROGRESS", "0")
+    assert not bars.enabled()
