@@ -59,6 +59,7 @@ from freemesh.geom import planar
 from freemesh.geom.domain import Domain
 from freemesh.geom.mesh import Mesh
 from freemesh.geom.sizefield import SizeField
+from freemesh.io.progress import counter
 
 
 @dataclass(frozen=True)
@@ -209,7 +210,14 @@ def mesh_domain(
     meta["warnings"] = list(domain.warnings)
     try:
         sizes = SizeField.from_rings(domain.rings) if cfg.size_pull else None
-        stats = extract_all(front, policy, cfg, sizes)
+        # A bar on a terminal for domains that take seconds (about 20,000 quads and more).
+        expected = expected_quads(front)
+        bar = counter(expected, f"meshing {domain.name}", "quad") if expected >= 20_000 else None
+        try:
+            stats = extract_all(front, policy, cfg, sizes, bar)
+        finally:
+            if bar is not None:
+                bar.close()
     except MeshingError as exc:
         nodes, quads = _compact(front.nodes.copy(), _quads(front), front.n_boundary_nodes)
         raise MeshingError(str(exc), partial=Mesh(nodes, quads, meta=meta)) from None
@@ -261,10 +269,11 @@ def _stuck(front: Front, stats: MeshingStats, why: str) -> MeshingError:
 
 
 def extract_all(
-    front: Front, policy: Policy, cfg: MesherConfig, sizes: SizeField | None = None
+    front: Front, policy: Policy, cfg: MesherConfig, sizes: SizeField | None = None, bar=None
 ) -> MeshingStats:
     """Cut quads off ``front`` until it is empty (the region is full); ``sizes`` is the size
-    field the policy's points follow by ``cfg.size_pull``.
+    field the policy's points follow by ``cfg.size_pull``; ``bar`` (tqdm, or None) is moved on
+    to the number of quads every 512 steps.
 
     When no quad is acceptable anywhere, the last cuts are taken back (1, 2, 4, ... of them, at
     most ``max_backtracks`` times in all) and the choice made at that point is banned there, so
@@ -292,6 +301,8 @@ def extract_all(
     dead = None if plain else DeadEnds()
     while not front.done:
         stats.steps += 1
+        if bar is not None and not stats.steps % 512:
+            bar.update(len(front.elements) - bar.n)
         if stats.checks > stats.budget or stats.steps > max_steps:
             # Out of work: every loop left closes by quadrangulation, which always exists.
             if not plain and _quadrangulate_all(front, cfg.tolerances, keys, stats):

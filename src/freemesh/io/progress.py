@@ -16,6 +16,15 @@ def enabled() -> bool:
     return os.environ.get("FREEMESH_PROGRESS", "1") != "0" and sys.stderr.isatty()
 
 
+def counter(total: int, desc: str, unit: str = "it"):
+    """A bar to advance by hand (``update``, ``close``), or None when not :func:`enabled`."""
+    if not enabled():
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, leave=False)
+
+
 def progress(
     items: Iterable[T], desc: str, total: int | None = None, unit: str = "it"
 ) -> Iterator[T]:
