@@ -273,15 +273,8 @@ def new_edge_size_factor(quad: np.ndarray, length: int, target: float, weight: f
         a, b = j, (j + 1) % 4
         total += math.hypot(quad[b, 0] - quad[a, 0], quad[b, 1] - quad[a, 1])
         count += 1
-    mean = total / count
-    if mean <= 0.0:
-        return 0.0
     # Within a factor FRONT_SLACK of the target the front is as good as the target's.
-    if mean > target * FRONT_SLACK:
-        return (target * FRONT_SLACK / mean) ** weight
-    if mean * FRONT_SLACK < target:
-        return (mean * FRONT_SLACK / target) ** weight
-    return 1.0
+    return _fidelity(total / count, target, weight, FRONT_SLACK)
 
 
 @kernel
@@ -293,10 +286,21 @@ def size_factor(quad: np.ndarray, target: float, weight: float) -> float:
     length = 0.0
     for j in range(4):
         length += math.hypot(quad[(j + 1) % 4, 0] - quad[j, 0], quad[(j + 1) % 4, 1] - quad[j, 1])
-    length *= 0.25
+    return _fidelity(0.25 * length, target, weight, 1.0)
+
+
+@kernel
+def _fidelity(length: float, target: float, weight: float, slack: float) -> float:
+    """``(slack * t / L) ** weight`` for ``L`` over ``slack * t``, ``(slack * L / t) ** weight``
+    for ``L`` under ``t / slack``, else 1 (``slack`` 1: ``(min / max) ** weight``); 0 for no
+    length."""
     if length <= 0.0:
         return 0.0
-    return (min(length, target) / max(length, target)) ** weight
+    if length > target * slack:
+        return (target * slack / length) ** weight
+    if length * slack < target:
+        return (length * slack / target) ** weight
+    return 1.0
 
 
 @kernel

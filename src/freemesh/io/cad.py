@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from freemesh.errors import DomainError, one_line
+from freemesh.geom import planar
 from freemesh.geom.discretise import MAX_ELEMENTS, expected_elements, segment_counts
 from freemesh.geom.domain import Domain, parse_domain
 from freemesh.io.gmsh_lock import GMSH_LOCK
@@ -47,7 +48,7 @@ def load_cad(path: str | Path, size: float) -> Domain:
             raise DomainError(f"cannot read CAD file '{p}': {one_line(exc)}") from None
         finally:
             gmsh.finalize()
-    outer = max(range(len(rings)), key=lambda k: _abs_area(rings[k]))
+    outer = max(range(len(rings)), key=lambda k: abs(planar.signed_area(rings[k])))
     holes = [r.tolist() for k, r in enumerate(rings) if k != outer]
     return parse_domain(
         {"name": p.stem, "outer": rings[outer].tolist(), "holes": holes}, odd_boundary="error"
@@ -139,7 +140,3 @@ def _chain(gmsh, curves: list[int]) -> list[np.ndarray]:
         rings.append(np.array([xy[t] for t in ring]))
     return rings
 
-
-def _abs_area(ring: np.ndarray) -> float:
-    x, y = ring[:, 0], ring[:, 1]
-    return abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))) / 2

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from freemesh.errors import DomainError, one_line
+from freemesh.geom import planar
 from freemesh.geom.discretise import segment_counts
 from freemesh.geom.domain import Domain, parse_domain
 
@@ -31,7 +32,7 @@ def load_dxf(path: str | Path, size: float) -> Domain:
     """The drawing's closed contours as a :class:`Domain` at about ``size`` (module docstring)."""
     p = Path(path)
     rings = _discretise(read_contours(p), size)
-    areas = [abs(_signed_area(r)) for r in rings]
+    areas = [abs(planar.signed_area(r)) for r in rings]
     outer = int(np.argmax(areas))
     holes = [r.tolist() for k, r in enumerate(rings) if k != outer]
     return parse_domain(
@@ -155,7 +156,3 @@ def _discretise(contours: list[list[Piece]], size: float) -> list[np.ndarray]:
         rings.append(np.concatenate(pts))
     return rings
 
-
-def _signed_area(ring: np.ndarray) -> float:
-    x, y = ring[:, 0], ring[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
