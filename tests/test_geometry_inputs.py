@@ -147,14 +147,14 @@ def test_geojson_and_wkt_polygons(tmp_path, capsys):
         assert len(mesh.triangles) == 0 and abs(mesh.area() - 20.0) < 1e-9
         assert mesh_quality(mesh)["non_convex_quads"] == 0
     assert json.loads((tmp_path / "p.geojson.json").read_text())["meta"]["domain"] == "plate"
-    # Not polygonal, and several polygons (regions: not yet): refused in one line, no file.
+    # Not polygonal, and two polygons that overlap: refused in one line, no file.
     line = tmp_path / "line.geojson"
     line.write_text(json.dumps({"type": "LineString", "coordinates": [[0, 0], [1, 1]]}))
     two = tmp_path / "two.geojson"
     two.write_text(
-        json.dumps({"type": "MultiPolygon", "coordinates": [[square], [[[7, 0], [8, 0], [8, 1]]]]})
+        json.dumps({"type": "MultiPolygon", "coordinates": [[square], [[[5, 0], [8, 0], [8, 1]]]]})
     )
-    for path, words in ((line, "not a polygon"), (two, "2 polygons")):
+    for path, words in ((line, "not a polygon"), (two, "overlap")):
         out = tmp_path / "x.json"
         assert main(["mesh", str(path), "--size", "1", "-o", str(out)]) == 2
         err = capsys.readouterr().err

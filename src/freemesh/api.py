@@ -2,10 +2,12 @@
 seed=0, cleanup=True, model=None)`` returning a :class:`Mesh` that writes, measures and draws
 itself.
 
-``geometry`` is a shapely Polygon (or a MultiPolygon of one polygon), a path to any geometry
-file (:mod:`freemesh.io.geometry_files`), or a list of rings, the outer first (each a sequence of
-``(x, y)``, either orientation). Bad input raises :class:`freemesh.DomainError` (a
-``ValueError``) with the one-line message the command line prints.
+``geometry`` is a shapely Polygon or MultiPolygon (its polygons one region, joined where they
+touch), a dict of them by region name (one conforming mesh of named regions, ``quad_region``
+saying which quad is where), a path to any geometry file (:mod:`freemesh.io.geometry_files`),
+or a list of rings, the outer first (each a sequence of ``(x, y)``, either orientation). Bad
+input raises :class:`freemesh.DomainError` (a ``ValueError``) with the one-line message the
+command line prints.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from typing import Any
 from freemesh.errors import DomainError
 from freemesh.geom.domain import Domain, parse_domain
 from freemesh.geom.mesh import Mesh as _Mesh
+from freemesh.geom.regions import RegionSet
 
 
 @dataclass(frozen=True)
@@ -59,49 +62,62 @@ def mesh(
     """Mesh ``geometry`` with all quads (module docstring); ``size`` discretises its boundary at
     about that size first (needed for CAD files), ``model`` names a policy file (default: the
     shipped one)."""
-    from freemesh.extraction.attempts import mesh_until_done
     from freemesh.extraction.mesher import MesherConfig
     from freemesh.extraction.policy import MLPPolicy, load_shipped_policy
+    from freemesh.extraction.regions import mesh_geometry
 
     domain = as_domain(geometry, size)
     policy = MLPPolicy.load(model) if model is not None else load_shipped_policy()
-    out = mesh_until_done(domain, policy, MesherConfig(cleanup=cleanup), seed=seed)
-    return Mesh(nodes=out.nodes, quads=out.quads, triangles=out.triangles, meta=out.meta)
+    out = mesh_geometry(domain, policy, MesherConfig(cleanup=cleanup), seed=seed)
+    return Mesh(
+        nodes=out.nodes,
+        quads=out.quads,
+        triangles=out.triangles,
+        meta=out.meta,
+        quad_region=out.quad_region,
+    )
 
 
-def as_domain(geometry: Any, size: float | None = None) -> Domain:
-    """The :class:`Domain` of any geometry the API takes."""
+def as_domain(geometry: Any, size: float | None = None) -> Domain | RegionSet:
+    """The :class:`Domain` (or :class:`RegionSet`, for several polygons) of any geometry the
+    API takes."""
     from freemesh.io.geometry_files import (
         at_size,
         check_count,
         check_size,
         load_geometry,
-        polygon_object,
+        shapely_geometry,
     )
 
     if isinstance(geometry, str | Path):
         return load_geometry(geometry, size)
     if size is not None:
         check_size(size)
+    if isinstance(geometry, dict) and geometry:
+        regions = [(str(k), _shapely_polygons(g)) for k, g in geometry.items()]
+        return shapely_geometry(regions, "regions", size, "split")
     kind = type(geometry).__name__
-    if kind == "MultiPolygon":
-        parts = list(geometry.geoms)
-        if len(parts) != 1:
-            raise DomainError(
-                f"a MultiPolygon of {len(parts)} polygons; several regions in one mesh are not "
-                "supported yet"
-            )
-        geometry, kind = parts[0], "Polygon"
-    if kind == "Polygon":
-        domain = parse_domain(polygon_object(geometry, "polygon"))
-    elif isinstance(geometry, list | tuple) and geometry:
+    if kind in ("Polygon", "MultiPolygon"):
+        return shapely_geometry(
+            [("polygon", _shapely_polygons(geometry))], "polygon", size, "split"
+        )
+    if isinstance(geometry, list | tuple) and geometry:
         try:
             rings = [[[float(x), float(y)] for x, y in ring] for ring in geometry]
         except (TypeError, ValueError):
             raise DomainError("geometry must be a list of rings of (x, y) points") from None
         domain = parse_domain({"name": "rings", "outer": rings[0], "holes": rings[1:]})
-    else:
-        raise DomainError(
-            f"geometry must be a shapely Polygon, a file path or a list of rings, not {kind}"
-        )
-    return at_size(check_count(domain, size), size) if size is not None else domain
+        return at_size(check_count(domain, size), size) if size is not None else domain
+    raise DomainError(
+        "geometry must be a shapely Polygon or MultiPolygon, a dict of them by region name, a "
+        f"file path or a list of rings, not {kind}"
+    )
+
+
+def _shapely_polygons(g: Any) -> list:
+    kind = type(g).__name__
+    if kind == "Polygon":
+        return [g]
+    if kind == "MultiPolygon":
+        return list(g.geoms)
+    raise DomainError(f"a region must be a shapely Polygon or MultiPolygon, not {kind}")

@@ -34,9 +34,9 @@ def mesh_one(job: Job) -> tuple[bool, str]:
     """Mesh one input: (succeeded, the line to print)."""
     import time
 
-    from freemesh.extraction.attempts import mesh_until_done
     from freemesh.extraction.mesher import MesherConfig
     from freemesh.extraction.policy import MLPPolicy, load_shipped_policy
+    from freemesh.extraction.regions import mesh_geometry
     from freemesh.io.geometry_files import load_geometry
     from freemesh.io.mesh_files import write_mesh
 
@@ -44,7 +44,7 @@ def mesh_one(job: Job) -> tuple[bool, str]:
     try:
         policy = MLPPolicy.load(job.model) if job.model else load_shipped_policy()
         domain = load_geometry(job.source, job.size, odd_boundary=job.odd_boundary)
-        mesh = mesh_until_done(domain, policy, MesherConfig(cleanup=job.cleanup), seed=job.seed)
+        mesh = mesh_geometry(domain, policy, MesherConfig(cleanup=job.cleanup), seed=job.seed)
         write_mesh(mesh, job.target)
     except FreeMeshError as exc:
         prefix = "meshing failed: " if isinstance(exc, MeshingError) else ""

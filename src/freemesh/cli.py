@@ -162,9 +162,9 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_mesh(args: argparse.Namespace) -> int:
-    from freemesh.extraction.attempts import mesh_until_done
     from freemesh.extraction.mesher import MesherConfig
     from freemesh.extraction.policy import MLPPolicy, load_shipped_policy
+    from freemesh.extraction.regions import mesh_geometry
     from freemesh.io.geometry_files import load_geometry
     from freemesh.io.mesh_files import SUPPORTED_EXTENSIONS, write_mesh
 
@@ -175,7 +175,7 @@ def cmd_mesh(args: argparse.Namespace) -> int:
     policy = MLPPolicy.load(args.model) if args.model else load_shipped_policy()
     domain = load_geometry(source, args.size, odd_boundary=args.odd_boundary)
     _warn(domain.warnings)
-    mesh = mesh_until_done(domain, policy, MesherConfig(cleanup=args.cleanup), seed=args.seed)
+    mesh = mesh_geometry(domain, policy, MesherConfig(cleanup=args.cleanup), seed=args.seed)
     write_mesh(mesh, args.output)
     return 0
 

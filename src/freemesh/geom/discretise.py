@@ -25,10 +25,14 @@ def segment_counts(
     low = np.ones(len(lengths), dtype=np.int64) if minimum is None else np.asarray(minimum)
     counts = np.maximum(low, np.rint(lengths / size).astype(np.int64))
     if counts.sum() % 2:
-        # How far from the size each curve's segments would be with one more: |log(L/(n+1)/h)|.
-        after = np.abs(np.log(lengths / (counts + 1) / size))
-        counts[int(np.argmin(after))] += 1
+        counts[int(np.argmin(extra_segment_cost(lengths, counts, size)))] += 1
     return counts
+
+
+def extra_segment_cost(lengths: np.ndarray, counts: np.ndarray, size: float) -> np.ndarray:
+    """How far from ``size`` each curve's segments would be with one segment more,
+    ``|log(L / (n + 1) / size)|``: the curve to lengthen by one is the cheapest."""
+    return np.abs(np.log(np.asarray(lengths, dtype=np.float64) / (counts + 1) / size))
 
 
 def discretise_polygon(rings: list[np.ndarray], size: float) -> list[np.ndarray]:

@@ -77,15 +77,20 @@ def parse_domain(
     default_name: str = "domain",
     odd_boundary: OddBoundary = "split",
     duplicate_tolerance: float = DUPLICATE_TOLERANCE,
+    min_points: int = 4,
 ) -> Domain:
-    """Turn decoded JSON (either form) into a validated :class:`Domain`."""
+    """Turn decoded JSON (either form) into a validated :class:`Domain`.
+
+    ``min_points`` is the fewest points a ring may have: 4 when every point becomes a node (a
+    quad mesh needs them), 3 for corners that a target size will discretise further.
+    """
     if odd_boundary not in ("split", "error", "keep"):
         raise DomainError(f"odd_boundary must be 'split', 'error' or 'keep', not {odd_boundary!r}")
     warnings: list[str] = []
     if isinstance(data, list):
         name = default_name
-        points = _as_points(data, "boundary")
-        points = _drop_duplicates(points, "boundary", warnings, duplicate_tolerance)
+        points = _as_points(data, "boundary", min_points)
+        points = _drop_duplicates(points, "boundary", warnings, duplicate_tolerance, min_points)
         outer, holes = _split_cut_lines(points, warnings)
     elif isinstance(data, dict):
         unknown = sorted(set(data) - {"name", "outer", "holes"})
@@ -99,13 +104,23 @@ def parse_domain(
         if not isinstance(name, str) or not name.strip():
             raise DomainError("domain 'name' must be a non-empty string")
         outer = _drop_duplicates(
-            _as_points(data["outer"], "outer ring"), "outer ring", warnings, duplicate_tolerance
+            _as_points(data["outer"], "outer ring", min_points),
+            "outer ring",
+            warnings,
+            duplicate_tolerance,
+            min_points,
         )
         raw_holes = data.get("holes", [])
         if not isinstance(raw_holes, list):
             raise DomainError("'holes' must be a list of rings")
         holes = [
-            _drop_duplicates(_as_points(h, f"hole {k}"), f"hole {k}", warnings, duplicate_tolerance)
+            _drop_duplicates(
+                _as_points(h, f"hole {k}", min_points),
+                f"hole {k}",
+                warnings,
+                duplicate_tolerance,
+                min_points,
+            )
             for k, h in enumerate(raw_holes)
         ]
     else:
@@ -125,7 +140,7 @@ def parse_domain(
     return fix_parity(domain, odd_boundary)
 
 
-def _as_points(raw: Any, what: str) -> np.ndarray:
+def _as_points(raw: Any, what: str, min_points: int = 4) -> np.ndarray:
     if not isinstance(raw, list):
         raise DomainError(f"{what} must be a list of [x, y] points")
     for i, pt in enumerate(raw):
@@ -140,8 +155,8 @@ def _as_points(raw: Any, what: str) -> np.ndarray:
     if bad.any():
         i = int(np.argmax(bad))
         raise DomainError(f"{what} point {i} has a non-finite coordinate: {_short(raw[i])}")
-    if len(arr) < 4:
-        raise DomainError(f"{what} has {len(arr)} points; a quad mesh needs at least 4")
+    if len(arr) < min_points:
+        raise DomainError(f"{what} has {len(arr)} points; a quad mesh needs at least {min_points}")
     return arr
 
 
@@ -159,7 +174,7 @@ def _jsonable(obj: Any) -> bool:
 
 
 def _drop_duplicates(
-    points: np.ndarray, what: str, warnings: list[str], tolerance: float
+    points: np.ndarray, what: str, warnings: list[str], tolerance: float, min_points: int = 4
 ) -> np.ndarray:
     """Drop points that coincide with their predecessor (cyclically), keeping the first."""
     diag = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
@@ -186,8 +201,10 @@ def _drop_duplicates(
             f"(index {listed})"
         )
     out = points[keep]
-    if len(out) < 4:
-        raise DomainError(f"{what} has {len(out)} distinct points; a quad mesh needs at least 4")
+    if len(out) < min_points:
+        raise DomainError(
+            f"{what} has {len(out)} distinct points; a quad mesh needs at least {min_points}"
+        )
     return out
 
 

@@ -2,7 +2,9 @@
 
 Nodes are ``(N, 2)`` float64 in y-up axes; ``quads`` ``(Q, 4)`` and ``triangles`` ``(T, 3)`` are
 0-based int64 node indices, every element counter-clockwise. ``meta`` carries the method, domain
-name, seed, warnings and meshing ``seconds`` (CONTRACTS.md). Transforms return a new mesh.
+name, seed, warnings and meshing ``seconds`` (CONTRACTS.md). A mesh of several regions has
+``quad_region`` (one index per quad into ``meta["regions"]``, the region names). Transforms
+return a new mesh.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ class Mesh:
     quads: np.ndarray
     triangles: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.int64))
     meta: dict[str, Any] = field(default_factory=dict)
+    quad_region: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         nodes = np.asarray(self.nodes, dtype=np.float64).reshape(-1, 2)
@@ -32,6 +35,12 @@ class Mesh:
         object.__setattr__(self, "quads", quads)
         object.__setattr__(self, "triangles", tris)
         object.__setattr__(self, "meta", dict(self.meta))
+        if self.quad_region is not None:
+            region = np.asarray(self.quad_region, dtype=np.int64).reshape(-1)
+            if len(region) != len(quads):
+                raise ValueError(f"{len(region)} quad regions for {len(quads)} quads")
+            region.setflags(write=False)
+            object.__setattr__(self, "quad_region", region)
 
     @property
     def n_elements(self) -> int:

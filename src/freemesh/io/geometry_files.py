@@ -2,9 +2,10 @@
 (CONTRACTS.md, "Geometry files"), optionally discretised at a target size.
 
 - ``.json``: the two domain forms (:mod:`freemesh.io.domain_files`);
-- ``.geojson``: a Polygon, MultiPolygon, Feature or FeatureCollection; ``.wkt``: a POLYGON or
-  MULTIPOLYGON (read by shapely). One polygon only so far: several (regions of one mesh) are
-  refused with a clear message;
+- ``.geojson``: a Polygon, MultiPolygon, Feature or FeatureCollection, every feature a region
+  named by ``properties.name``; ``.wkt``: a POLYGON or MULTIPOLYGON (read by shapely). Several
+  polygons are a :class:`~freemesh.geom.regions.RegionSet`: one conforming mesh, the edges
+  they share discretised once;
 - ``.step``/``.stp``/``.iges``/``.igs``/``.brep``/``.geo``: a planar face through Gmsh's OCC
   kernel (:mod:`freemesh.io.cad`); ``.dxf``: closed contours (:mod:`freemesh.io.dxf`); these
   need a size.
@@ -23,12 +24,15 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from freemesh.errors import DomainError, one_line
 from freemesh.geom.discretise import MAX_ELEMENTS, discretise_polygon, expected_elements
 from freemesh.geom.domain import Domain, OddBoundary, parse_domain
+from freemesh.geom.regions import RegionSet, conforming_regions
 from freemesh.io.cad import CAD_EXTENSIONS, load_cad
-from freemesh.io.domain_files import load_domain
 from freemesh.io.dxf import load_dxf
+from freemesh.io.files import read_json
 
 #: Extensions read as polygons by shapely.
 SHAPELY_EXTENSIONS = (".geojson", ".wkt")
@@ -36,8 +40,9 @@ SHAPELY_EXTENSIONS = (".geojson", ".wkt")
 
 def load_geometry(
     path: str | Path, size: float | None = None, odd_boundary: OddBoundary = "split"
-) -> Domain:
-    """Read a geometry file (module docstring) as a validated domain."""
+) -> Domain | RegionSet:
+    """Read a geometry file (module docstring) as a validated domain, or as a region set when
+    it holds several polygons or regions."""
     p = Path(path)
     ext = p.suffix.lower()
     if size is not None:
@@ -45,14 +50,22 @@ def load_geometry(
     if ext in CAD_EXTENSIONS or ext == ".dxf":
         if size is None:
             raise DomainError(f"'{p}' is a CAD file: give the element size with --size")
-        domain = load_dxf(p, size) if ext == ".dxf" else load_cad(p, size)
-    elif ext in SHAPELY_EXTENSIONS:
-        domain = parse_domain(_shapely_rings(p), default_name=p.stem, odd_boundary=odd_boundary)
-    else:
-        domain = load_domain(p, odd_boundary=odd_boundary)
-    if size is None or ext in CAD_EXTENSIONS or ext == ".dxf":
-        return check_count(domain, size)
-    return at_size(check_count(domain, size), size)
+        return check_count(load_dxf(p, size) if ext == ".dxf" else load_cad(p, size), size)
+    if ext in SHAPELY_EXTENSIONS:
+        return shapely_geometry(_shapely_regions(p), p.stem, size, odd_boundary)
+    return polygon_domain(read_json(p, "domain file", DomainError), p.stem, size, odd_boundary)
+
+
+def polygon_domain(
+    data: Any, name: str, size: float | None, odd_boundary: OddBoundary = "split"
+) -> Domain:
+    """A polygon (either JSON form, decoded) as a domain: its points the nodes, or, with a
+    size, its corners, every edge then discretised at about that size (so three corners do,
+    and an odd count of corners is no matter)."""
+    if size is None:
+        return check_count(parse_domain(data, default_name=name, odd_boundary=odd_boundary), None)
+    corners = parse_domain(data, default_name=name, odd_boundary="keep", min_points=3)
+    return at_size(check_count(corners, size), size)
 
 
 def at_size(domain: Domain, size: float) -> Domain:
@@ -72,7 +85,7 @@ def check_size(size: Any) -> None:
         raise DomainError(f"--size must be a positive number, not {size!r}")
 
 
-def check_count(domain: Domain, size: float | None) -> Domain:
+def check_count(domain: Domain | RegionSet, size: float | None) -> Domain | RegionSet:
     if size is not None and expected_elements(domain.area, size) > MAX_ELEMENTS:
         raise DomainError(
             f"--size {size:g} asks for about {expected_elements(domain.area, size):.3g} "
@@ -82,47 +95,76 @@ def check_count(domain: Domain, size: float | None) -> Domain:
     return domain
 
 
-def _shapely_rings(p: Path) -> dict:
-    """The one polygon of a GeoJSON or WKT file as the native domain object."""
+def _shapely_regions(p: Path) -> list[tuple[str, list]]:
+    """The regions of a GeoJSON or WKT file: ``(name, shapely polygons)`` pairs. Every GeoJSON
+    feature is a region named by ``properties.name`` (features of one name are one region); a
+    bare geometry, or WKT, is one region named after the file."""
     import shapely
-    from shapely.geometry import MultiPolygon, Polygon, shape
+    from shapely.geometry import shape
 
     try:
         text = p.read_text()
     except OSError as exc:
         raise DomainError(f"cannot read '{p}': {one_line(exc)}") from None
-    name = p.stem
     try:
         if p.suffix.lower() == ".wkt":
-            geoms = [shapely.from_wkt(text.strip())]
+            named = [(p.stem, shapely.from_wkt(text.strip()))]
         else:
-            data = json.loads(text)
-            features = _features(data, p)
-            geoms, names = [], []
-            for f in features:
-                geoms.append(shape(f["geometry"]) if "geometry" in f else shape(f))
-                names.append((f.get("properties") or {}).get("name") if "geometry" in f else None)
-            name = names[0] if len(names) == 1 and isinstance(names[0], str) else name
+            features = _features(json.loads(text), p)
+            named = []
+            for k, f in enumerate(features):
+                if not isinstance(f, dict):
+                    raise DomainError(f"'{p}': feature {k} is not a JSON object")
+                if f.get("type") != "Feature":
+                    named.append((p.stem, shape(f)))
+                    continue
+                if not f.get("geometry"):
+                    raise DomainError(f"'{p}': feature {k} has no geometry")
+                label = (f.get("properties") or {}).get("name")
+                label = label if isinstance(label, str) and label.strip() else None
+                default = p.stem if len(features) == 1 else f"region{k + 1}"
+                named.append((label or default, shape(f["geometry"])))
     except DomainError:
         raise
     except Exception as exc:  # json, shapely: malformed geometry
         raise DomainError(f"cannot read '{p}': {one_line(exc)}") from None
-    polygons = []
-    for g in geoms:
-        if isinstance(g, MultiPolygon):
-            polygons += list(g.geoms)
-        elif isinstance(g, Polygon):
-            polygons.append(g)
-        else:
-            raise DomainError(f"'{p}' holds a {g.geom_type}, not a polygon")
-    if not polygons:
+    regions: dict[str, list] = {}
+    for label, g in named:
+        regions.setdefault(label, []).extend(_polygons(g, p))
+    if not any(regions.values()):
         raise DomainError(f"'{p}' holds no polygon")
-    if len(polygons) > 1:
-        raise DomainError(
-            f"'{p}' holds {len(polygons)} polygons; several regions in one mesh are not "
-            "supported yet"
-        )
-    return polygon_object(polygons[0], name)
+    return list(regions.items())
+
+
+def _polygons(g, p: Path) -> list:
+    from shapely.geometry import MultiPolygon, Polygon
+
+    if isinstance(g, MultiPolygon):
+        return list(g.geoms)
+    if isinstance(g, Polygon):
+        return [] if g.is_empty else [g]
+    raise DomainError(f"'{p}' holds a {g.geom_type}, not a polygon")
+
+
+def shapely_geometry(
+    regions: list[tuple[str, list]], name: str, size: float | None, odd_boundary: OddBoundary
+) -> Domain | RegionSet:
+    """One polygon as a :class:`Domain`; several (or several regions) as a :class:`RegionSet`
+    sharing their touching edges."""
+    if len(regions) == 1 and len(regions[0][1]) == 1:
+        label = regions[0][0]
+        return polygon_domain(polygon_object(regions[0][1][0], label), label, size, odd_boundary)
+    rings = [(label, [_polygon_rings(g) for g in polys]) for label, polys in regions]
+    out = conforming_regions(name, rings, size, odd_boundary)
+    check_count(out, size)
+    return out
+
+
+def _polygon_rings(polygon) -> list[np.ndarray]:
+    return [
+        np.asarray(r.coords, dtype=np.float64)[:-1, :2]
+        for r in (polygon.exterior, *polygon.interiors)
+    ]
 
 
 def polygon_object(polygon, name: str) -> dict:

@@ -7,6 +7,12 @@
 * ``.vtu`` — VTK unstructured grid.
 * ``.inp`` — Abaqus, quads as ``CPS4`` and triangles as ``CPS3``.
 
+A mesh of several regions (``quad_region``, names in ``meta["regions"]``) writes them as the
+top-level ``"quad_region"`` list in JSON, physical groups named after the regions in ``.msh``
+(tags 1, 2, ... in the order of ``meta["regions"]``), a ``region`` cell array in ``.vtu`` and
+one element set per region in ``.inp`` (its name made of letters, digits and ``_``). Reading
+``.json`` and ``.msh`` gives the regions back.
+
 Nodes are 2D (y-up); the meshio formats store them in 3D with ``z = 0`` and reading drops ``z``.
 Every element read back is reordered counter-clockwise (:meth:`Mesh.oriented`). Writing is
 atomic: the mesh goes to a temporary file in the target's directory, which is renamed over the
@@ -106,6 +112,8 @@ def _to_json_text(mesh: Mesh) -> str:
         "triangles": mesh.triangles.tolist(),
         "meta": mesh.meta,
     }
+    if mesh.quad_region is not None:
+        data["quad_region"] = mesh.quad_region.tolist()
     try:
         # allow_nan=False: NaN / Infinity are not JSON and other tools would refuse the file.
         return json.dumps(data, default=_json_default, allow_nan=False)
@@ -139,7 +147,20 @@ def _read_json(p: Path) -> Mesh:
     nodes = _json_array(p, data["nodes"], "nodes", 2, np.float64)
     quads = _json_array(p, data["quads"], "quads", 4, np.int64)
     tris = _json_array(p, data.get("triangles", []), "triangles", 3, np.int64)
-    return _checked_mesh(p, nodes, quads, tris, meta)
+    region = data.get("quad_region")
+    if region is not None:
+        names = meta.get("regions")
+        if (
+            not isinstance(region, list)
+            or len(region) != len(quads)
+            or not all(_is_number(r, integral=True) for r in region)
+            or not isinstance(names, list)
+            or not all(0 <= r < len(names) for r in region)
+        ):
+            raise MeshFormatError(
+                f"'{p}': 'quad_region' must be one index into meta.regions per quad"
+            )
+    return _checked_mesh(p, nodes, quads, tris, meta, region)
 
 
 def _json_array(p: Path, raw: Any, what: str, width: int, dtype: type) -> np.ndarray:
@@ -177,7 +198,24 @@ def to_meshio(mesh: Mesh):
         cells.append(("quad", np.asarray(mesh.quads)))
     if len(mesh.triangles):
         cells.append(("triangle", np.asarray(mesh.triangles)))
-    return meshio.Mesh(points, cells)
+    out = meshio.Mesh(points, cells)
+    if mesh.quad_region is not None:
+        # Triangles (none in a region mesh so far) go to region 0 with the first quads.
+        out.cell_data["region"] = [
+            np.asarray(mesh.quad_region if t == "quad" else np.zeros(len(b)), dtype=np.int32)
+            for t, b in cells
+        ]
+    return out
+
+
+def region_names(mesh: Mesh) -> list[str]:
+    """The region names of a mesh of several regions (``meta["regions"]``, or ``region1``, ...
+    when absent)."""
+    names = list(mesh.meta.get("regions") or [])
+    count = (
+        int(mesh.quad_region.max()) + 1 if mesh.quad_region is not None and len(mesh.quads) else 0
+    )
+    return names + [f"region{k + 1}" for k in range(len(names), count)]
 
 
 def _write_meshio(mesh: Mesh, tmp: Path, fmt: str) -> None:
@@ -188,9 +226,18 @@ def _write_meshio(mesh: Mesh, tmp: Path, fmt: str) -> None:
     if fmt == "gmsh22":
         kwargs["binary"] = False  # the contract says Gmsh 2.2 *ASCII*
         # Gmsh 2.2 element lines carry physical and elementary tags; given none, meshio fills
-        # in zeros and warns. Everything belongs to surface 1.
-        ones = [np.ones(len(b.data), dtype=np.int32) for b in m.cells]
-        m.cell_data = {"gmsh:physical": ones, "gmsh:geometrical": ones}
+        # in zeros and warns. Everything belongs to surface 1, or region k to surface k + 1.
+        tags = m.cell_data.pop("region", [np.zeros(len(b.data), dtype=np.int32) for b in m.cells])
+        tags = [t + 1 for t in tags]
+        m.cell_data = {"gmsh:physical": tags, "gmsh:geometrical": tags}
+        if mesh.quad_region is not None:
+            m.field_data = {n: np.array([k + 1, 2]) for k, n in enumerate(region_names(mesh))}
+    elif fmt == "abaqus" and mesh.quad_region is not None:
+        region = m.cell_data.pop("region")
+        m.cell_sets = {
+            _set_name(n): [np.flatnonzero(r == k) for r in region]
+            for k, n in enumerate(region_names(mesh))
+        }
     try:
         with _quiet():
             meshio.write(tmp, m, file_format=fmt, **kwargs)
@@ -198,6 +245,12 @@ def _write_meshio(mesh: Mesh, tmp: Path, fmt: str) -> None:
         raise
     except Exception as exc:
         raise MeshFormatError(f"cannot write {fmt} mesh: {_one_line(exc)}") from None
+
+
+def _set_name(name: str) -> str:
+    """An Abaqus set name: letters, digits and ``_``, starting with a letter."""
+    out = "".join(c if c.isalnum() and c.isascii() else "_" for c in name)
+    return out if out[:1].isalpha() else f"R_{out}"
 
 
 def _write_abaqus(mesh: Mesh, tmp: Path) -> None:
@@ -253,7 +306,27 @@ def _read_meshio(p: Path, fmt: str) -> Mesh:
             )
     q = np.concatenate(quads) if quads else np.zeros((0, 4), dtype=np.int64)
     t = np.concatenate(tris) if tris else np.zeros((0, 3), dtype=np.int64)
-    return _checked_mesh(p, points[:, :2].copy(), q, t, {})
+    meta, region = _gmsh_regions(m, fmt)
+    return _checked_mesh(p, points[:, :2].copy(), q, t, meta, region)
+
+
+def _gmsh_regions(m, fmt: str) -> tuple[dict[str, Any], np.ndarray | None]:
+    """Named 2D physical groups of a Gmsh file as regions: ``meta["regions"]`` and the quads'
+    indices into it (nothing when the file names fewer than two groups)."""
+    groups = {int(v[0]): k for k, v in (m.field_data or {}).items() if len(v) > 1 and v[1] == 2}
+    if fmt != "gmsh" or len(groups) < 2 or "gmsh:physical" not in m.cell_data:
+        return {}, None
+    tags = [
+        t for b, t in zip(m.cells, m.cell_data["gmsh:physical"], strict=True) if b.type == "quad"
+    ]
+    if not tags:
+        return {}, None
+    order = sorted(groups)
+    index = {tag: k for k, tag in enumerate(order)}
+    tag = np.concatenate(tags)
+    if not all(int(x) in index for x in np.unique(tag)):
+        return {}, None
+    return {"regions": [groups[t] for t in order]}, np.array([index[int(x)] for x in tag])
 
 
 _FORMAT_NAMES = {"gmsh": "a Gmsh mesh", "vtu": "a VTK .vtu mesh", "abaqus": "an Abaqus mesh"}
@@ -263,7 +336,12 @@ _FORMAT_NAMES = {"gmsh": "a Gmsh mesh", "vtu": "a VTK .vtu mesh", "abaqus": "an 
 
 
 def _checked_mesh(
-    p: Path, nodes: np.ndarray, quads: np.ndarray, tris: np.ndarray, meta: dict[str, Any]
+    p: Path,
+    nodes: np.ndarray,
+    quads: np.ndarray,
+    tris: np.ndarray,
+    meta: dict[str, Any],
+    quad_region: Any = None,
 ) -> Mesh:
     if not np.isfinite(nodes).all():
         i = int(np.argmax(~np.isfinite(nodes).all(axis=1)))
@@ -276,7 +354,7 @@ def _checked_mesh(
             raise MeshFormatError(
                 f"'{p}': {what} {i} refers to node {int(elems[bad][0])}, but there are {n} nodes"
             )
-    return Mesh(nodes=nodes, quads=quads, triangles=tris, meta=meta)
+    return Mesh(nodes=nodes, quads=quads, triangles=tris, meta=meta, quad_region=quad_region)
 
 
 @contextlib.contextmanager

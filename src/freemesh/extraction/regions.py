@@ -1,0 +1,115 @@
+"""Meshing a :class:`~freemesh.geom.regions.RegionSet`: the policy meshes every part on its own
+(:func:`freemesh.extraction.attempts.mesh_until_done`, clean-up included), and the parts' meshes
+are joined where their boundary points are the same (bitwise: the region set made them so).
+
+The parts' boundary nodes never move (the mesher keeps every boundary point as a node, and the
+clean-up and smoothing keep the boundary), so the joined mesh is conforming: an interface edge
+is a side of exactly one quad on each side. That is checked, not assumed: a mesh whose joined
+boundary is not the region set's outer boundary is a :class:`~freemesh.errors.MeshingError`.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from freemesh.errors import MeshingError
+from freemesh.extraction.attempts import mesh_until_done
+from freemesh.extraction.mesher import MesherConfig
+from freemesh.extraction.policy import Policy
+from freemesh.geom.domain import Domain
+from freemesh.geom.mesh import Mesh, mesh_edges
+from freemesh.geom.regions import RegionSet
+
+
+def mesh_geometry(
+    geometry: Domain | RegionSet,
+    policy: Policy,
+    config: MesherConfig | None = None,
+    seed: int = 0,
+) -> Mesh:
+    """A domain meshed by :func:`mesh_until_done`, a region set by :func:`mesh_regions`."""
+    if isinstance(geometry, RegionSet):
+        return mesh_regions(geometry, policy, config, seed)
+    return mesh_until_done(geometry, policy, config, seed=seed)
+
+
+def mesh_regions(
+    regions: RegionSet, policy: Policy, config: MesherConfig | None = None, seed: int = 0
+) -> Mesh:
+    """One conforming mesh of every part, ``quad_region`` naming each quad's region."""
+    t0 = time.perf_counter()
+    meshes = []
+    for k, part in enumerate(regions.parts):
+        try:
+            meshes.append(mesh_until_done(part, policy, config, seed=seed))
+        except MeshingError as exc:
+            raise MeshingError(
+                f"region '{regions.names[regions.part_region[k]]}' (part {k + 1} of "
+                f"{len(regions.parts)}): {exc}"
+            ) from None
+    nodes, quads = join_meshes(meshes)
+    region = np.concatenate(
+        [np.full(len(m.quads), regions.part_region[k]) for k, m in enumerate(meshes)]
+    )
+    edges, uses = mesh_edges(quads)
+    outer = sum(p.n_boundary_edges for p in regions.parts) - 2 * _interface_edges(regions)
+    if int((uses == 1).sum()) != outer or (uses > 2).any():
+        raise MeshingError(
+            "the regions' meshes do not join: their interfaces are not conforming "
+            f"({int((uses == 1).sum())} boundary edges where {outer} were expected)"
+        )
+    warnings = [w for m in meshes for w in m.meta.get("warnings", [])]
+    meta = {
+        **meshes[0].meta,
+        "domain": regions.name,
+        "warnings": [*regions.warnings, *warnings],
+        "regions": list(regions.names),
+        "parts": [
+            {
+                "region": regions.names[regions.part_region[k]],
+                "quads": len(m.quads),
+                "attempt": m.meta.get("attempt"),
+                "seconds": m.meta.get("seconds"),
+            }
+            for k, m in enumerate(meshes)
+        ],
+        "seconds": time.perf_counter() - t0,
+    }
+    return Mesh(nodes=nodes, quads=quads, meta=meta, quad_region=region)
+
+
+def join_meshes(meshes: list[Mesh]) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes and quads of ``meshes`` side by side, nodes at bitwise-equal coordinates made one
+    (the first mesh's index kept)."""
+    every = np.concatenate([m.nodes for m in meshes])
+    _, first, inverse = np.unique(every, axis=0, return_index=True, return_inverse=True)
+    # Renumber in order of first appearance so the first mesh's nodes keep their indices.
+    keep = np.sort(first)
+    new_index = np.empty(len(every), dtype=np.int64)
+    new_index[keep] = np.arange(len(keep))
+    index = new_index[first[inverse.reshape(-1)]]
+    offsets = np.cumsum([0] + [len(m.nodes) for m in meshes])
+    quads = np.concatenate([index[m.quads + offsets[k]] for k, m in enumerate(meshes)])
+    return every[keep], quads
+
+
+def _interface_edges(regions: RegionSet) -> int:
+    """Boundary edges that two parts share (each counted once)."""
+    pairs = [
+        np.concatenate([ring, np.roll(ring, -1, axis=0)], axis=1)
+        for part in regions.parts
+        for ring in part.rings
+    ]
+    _, counts = np.unique(_edge_keys(np.concatenate(pairs)), axis=0, return_counts=True)
+    return int((counts == 2).sum())
+
+
+def _edge_keys(pairs: np.ndarray) -> np.ndarray:
+    """Rows ``(x0, y0, x1, y1)`` with the end points ordered by (x, y): one key per edge."""
+    a, b = pairs[:, :2], pairs[:, 2:]
+    swap = (a[:, 0] > b[:, 0]) | ((a[:, 0] == b[:, 0]) & (a[:, 1] > b[:, 1]))
+    lo = np.where(swap[:, None], b, a)
+    hi = np.where(swap[:, None], a, b)
+    return np.concatenate([lo, hi], axis=1)

@@ -1,0 +1,326 @@
+"""Several regions meshed as one conforming mesh: boundaries noded against each other, every
+shared segment discretised once, and each region's boundary made even.
+
+A region is a name and one or more polygons (a material that may come in pieces); a polygon is
+its rings (``(n, 2)`` arrays, the outer first, either orientation). Regions may touch along
+edges but not overlap. The result is a :class:`RegionSet`: one :class:`~freemesh.geom.domain.Domain`
+per polygon ("part"), in which a point shared with a neighbour is bitwise the same float pair in
+both, so the parts' meshes join by their coordinates.
+
+Steps (:func:`conforming_regions`):
+
+1. vertices closer than a tolerance (``SNAP_TOLERANCE`` of the bounding-box diagonal) become one
+   point, and a vertex of one ring lying on another ring's edge is inserted there (a
+   T-junction), so that touching edges are made of the same segments;
+2. each segment, between two consecutive points, is a curve that gets ``round(L / size)``
+   sub-segments (at least one; one without a size, the points kept as given);
+3. every part needs an even number of boundary edges (:func:`parity_increments`): one more
+   sub-segment on a curve flips the parity of the one or two parts that use it, so the curves
+   that get one are the edges of a spanning tree of the parts (and the outside), cheapest first,
+   settled from the leaves in.
+"""
+
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass
+
+import numpy as np
+
+from freemesh.errors import DomainError
+from freemesh.geom.discretise import extra_segment_cost
+from freemesh.geom.domain import Domain, OddBoundary, parse_domain
+
+#: Points of different rings closer than this fraction of the bounding-box diagonal are one.
+SNAP_TOLERANCE = 1e-7
+
+
+@dataclass(frozen=True)
+class RegionSet:
+    """Parts (one domain per polygon) of named regions that share boundary points exactly."""
+
+    name: str
+    names: tuple[str, ...]
+    parts: tuple[Domain, ...]
+    #: Index into ``names`` of every part.
+    part_region: tuple[int, ...]
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def area(self) -> float:
+        return sum(p.area for p in self.parts)
+
+    @property
+    def n_boundary_edges(self) -> int:
+        return sum(p.n_boundary_edges for p in self.parts)
+
+
+def parity_increments(
+    counts: np.ndarray, owners: list[tuple[int, ...]], cost: np.ndarray, n_parts: int
+) -> np.ndarray:
+    """``counts`` (segments per curve) with one more on the fewest, cheapest curves that make
+    every part's total even.
+
+    ``owners[c]`` are the parts curve ``c`` bounds (one, or two on an interface); a curve of one
+    part joins it to the outside, whose parity is free. A minimum spanning tree over the parts
+    and the outside (edge weight: the cheapest curve between the two, ``cost``) is settled from
+    the leaves: an odd part takes one more segment on the curve to its parent.
+    """
+    counts = np.array(counts, dtype=np.int64)
+    parity = np.zeros(n_parts + 1, dtype=np.int64)
+    best: dict[tuple[int, int], int] = {}
+    for c, own in enumerate(owners):
+        for p in own:
+            parity[p] += counts[c]
+        a, b = (own[0], n_parts) if len(own) == 1 else sorted(own[:2])
+        key = (min(a, b), max(a, b))
+        if key not in best or cost[c] < cost[best[key]]:
+            best[key] = c
+    parity %= 2
+    if not parity[:n_parts].any():
+        return counts
+    adjacent: dict[int, list[tuple[float, int, int]]] = {k: [] for k in range(n_parts + 1)}
+    for (a, b), c in best.items():
+        adjacent[a].append((float(cost[c]), b, c))
+        adjacent[b].append((float(cost[c]), a, c))
+    # Prim's algorithm from the outside; heap entries (weight, part, parent, curve).
+    heap = [(w, v, n_parts, c) for w, v, c in adjacent[n_parts]]
+    heapq.heapify(heap)
+    seen, order, parent = {n_parts}, [], {}
+    while heap:
+        _, v, up, c = heapq.heappop(heap)
+        if v in seen:
+            continue
+        seen.add(v)
+        order.append(v)
+        parent[v] = (up, c)
+        for w, u, c2 in adjacent[v]:
+            if u not in seen:
+                heapq.heappush(heap, (w, u, v, c2))
+    for v in reversed(order):  # leaves first: a part settles its parity with its parent
+        if parity[v]:
+            up, c = parent[v]
+            counts[c] += 1
+            parity[v] ^= 1
+            parity[up] ^= 1
+    return counts
+
+
+def conforming_regions(
+    name: str,
+    regions: list[tuple[str, list[list[np.ndarray]]]],
+    size: float | None = None,
+    odd_boundary: OddBoundary = "split",
+) -> RegionSet:
+    """The parts of ``regions`` (``(name, polygons)`` pairs) noded against each other and
+    discretised at about ``size`` (module docstring). Without a size each segment stays one
+    edge, and an odd part gets the midpoint of a segment (``odd_boundary="split"``, the
+    longest that settles it, with a warning) or is refused (``"error"``).
+    """
+    names = [n for n, _ in regions]
+    polygons = [
+        (k, [np.asarray(r, dtype=np.float64) for r in poly])
+        for k, (_, polys) in enumerate(regions)
+        for poly in polys
+    ]
+    if not polygons:
+        raise DomainError(f"'{name}' holds no polygon")
+    # Each polygon validated alone first (orientation, self-intersection, holes), unsplit.
+    parts = [_part(names[k], rings, odd_boundary="keep", min_points=3) for k, rings in polygons]
+    region_of = [k for k, _ in polygons]
+    _check_overlaps(parts, [names[k] for k in region_of])
+    every = np.concatenate([np.concatenate(p.rings) for p in parts])
+    tol = SNAP_TOLERANCE * float(np.hypot(*np.ptp(every, axis=0)))
+    points, rings = _noded(parts, tol)
+    curves, owners, uses = _curves(rings, [names[k] for k in region_of])
+    a, b = points[curves[:, 0]], points[curves[:, 1]]
+    lengths = np.linalg.norm(b - a, axis=1)
+    warnings: list[str] = []
+    if size is None:
+        counts = np.ones(len(curves), dtype=np.int64)
+        cost = -lengths  # split the longest
+    else:
+        counts = np.maximum(1, np.rint(lengths / size).astype(np.int64))
+        cost = extra_segment_cost(lengths, counts, size)
+    fixed = parity_increments(counts, owners, cost, len(parts))
+    if size is None and (fixed != counts).any():
+        odd = sorted(
+            {names[region_of[p]] for c in np.flatnonzero(fixed != counts) for p in owners[c]}
+        )
+        if odd_boundary == "error":
+            raise DomainError(
+                f"region(s) {', '.join(odd)} have an odd number of boundary edges, so no "
+                "all-quad mesh can keep them (use --odd-boundary split)"
+            )
+        if odd_boundary == "split":
+            warnings.append(
+                f"split {int((fixed != counts).sum())} segment(s) at the midpoint to make the "
+                f"boundaries of {', '.join(odd)} even"
+            )
+            counts = fixed
+    else:
+        counts = fixed
+    sub = [a[c] + (np.arange(n)[:, None] / n) * (b[c] - a[c]) for c, n in enumerate(counts)]
+    out = []
+    for p, part in enumerate(parts):
+        new_rings = []
+        for ring_uses in uses[p]:
+            pts = [
+                sub[c] if forward else np.concatenate([b[c][None], sub[c][1:][::-1]])
+                for c, forward in ring_uses
+            ]
+            new_rings.append(np.concatenate(pts).tolist())
+        keep = "keep" if odd_boundary == "keep" else "error"
+        out.append(_part(part.name, new_rings, odd_boundary=keep, duplicate_tolerance=0.0))
+    return RegionSet(
+        name=name,
+        names=tuple(names),
+        parts=tuple(out),
+        part_region=tuple(region_of),
+        warnings=tuple(w for p in parts for w in p.warnings) + tuple(warnings),
+    )
+
+
+def _part(name: str, rings: list, **options) -> Domain:
+    """A polygon as a domain, its errors naming the region."""
+    try:
+        return parse_domain(
+            {
+                "name": name,
+                "outer": np.asarray(rings[0]).tolist(),
+                "holes": [np.asarray(r).tolist() for r in rings[1:]],
+            },
+            **options,
+        )
+    except DomainError as exc:
+        raise DomainError(f"region '{name}': {exc}") from None
+
+
+def _check_overlaps(parts: list[Domain], labels: list[str]) -> None:
+    """Refuse parts that overlap (more than touching along edges)."""
+    import shapely
+    from shapely.geometry import Polygon
+
+    shapes = [Polygon(p.outer, [h for h in p.holes]) for p in parts]
+    tree = shapely.STRtree(shapes)
+    for i, j in np.array(tree.query(shapes, predicate="intersects")).T:
+        if i < j:
+            shared = shapes[i].intersection(shapes[j]).area
+            if shared > 1e-9 * min(shapes[i].area, shapes[j].area):
+                what = (
+                    f"'{labels[i]}' and '{labels[j]}'"
+                    if labels[i] != labels[j]
+                    else (f"two polygons of '{labels[i]}'")
+                )
+                raise DomainError(f"regions {what} overlap (area {shared:.6g} in common)")
+
+
+def _noded(parts: list[Domain], tol: float) -> tuple[np.ndarray, list[list[np.ndarray]]]:
+    """Shared point coordinates and every part's rings as point indices, with close vertices
+    made one and vertices on another ring's edge inserted into it."""
+    flat = np.concatenate([np.concatenate(p.rings) for p in parts])
+    index = _snap(flat, tol)
+    uniq, first = np.unique(index, return_index=True)
+    remap = np.full(int(index.max()) + 1, -1, dtype=np.int64)
+    remap[uniq] = np.arange(len(uniq))
+    points = flat[first]
+    ids = remap[index]
+    rings, at = [], 0
+    for p in parts:
+        part_rings = []
+        for r in p.rings:
+            part_rings.append(ids[at : at + len(r)])
+            at += len(r)
+        rings.append(part_rings)
+    if len(parts) > 1:
+        rings = [[_insert_on_edges(r, points, tol) for r in pr] for pr in rings]
+    return points, rings
+
+
+def _snap(points: np.ndarray, tol: float) -> np.ndarray:
+    """For every point, the index of the first point within ``tol`` of it (a grid of cells of
+    side ``tol``, neighbouring cells searched)."""
+    if tol <= 0.0:
+        return np.unique(points, axis=0, return_inverse=True)[1].reshape(-1)
+    cells = np.floor(points / tol).astype(np.int64)
+    grid: dict[tuple[int, int], list[int]] = {}
+    out = np.arange(len(points))
+    for i, (cx, cy) in enumerate(cells.tolist()):
+        hit = -1
+        for dx in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                for j in grid.get((cx + dx, cy + dy), ()):
+                    if np.hypot(*(points[i] - points[j])) <= tol:
+                        hit = j if hit < 0 else min(hit, j)
+        if hit >= 0:
+            out[i] = out[hit]
+        else:
+            grid.setdefault((cx, cy), []).append(i)
+    return out
+
+
+def _insert_on_edges(ring: np.ndarray, points: np.ndarray, tol: float) -> np.ndarray:
+    """``ring`` (point indices) with every point lying strictly inside one of its edges
+    inserted there, in order along the edge."""
+    a = points[ring]
+    b = points[np.roll(ring, -1)]
+    lo = np.minimum(a, b).min(axis=0) - tol
+    hi = np.maximum(a, b).max(axis=0) + tol
+    near = np.flatnonzero(((points >= lo) & (points <= hi)).all(axis=1))
+    near = np.setdiff1d(near, ring)
+    if not len(near):
+        return ring
+    out = []
+    block = max(1, 2_000_000 // len(near))
+    inserts: list[list[tuple[float, int]]] = [[] for _ in range(len(ring))]
+    for s in range(0, len(ring), block):
+        d = b[s : s + block] - a[s : s + block]
+        length2 = np.maximum((d * d).sum(axis=1), 1e-300)
+        rel = points[near][None, :, :] - a[s : s + block, None, :]
+        t = (rel * d[:, None, :]).sum(axis=2) / length2[:, None]
+        gap = (
+            np.abs(rel[..., 0] * d[:, None, 1] - rel[..., 1] * d[:, None, 0])
+            / np.sqrt(length2)[:, None]
+        )
+        length = np.sqrt(length2)[:, None]
+        on = (gap <= tol) & (t * length > tol) & ((1.0 - t) * length > tol)
+        for e, q in zip(*np.nonzero(on), strict=True):
+            inserts[s + e].append((float(t[e, q]), int(near[q])))
+    for e in range(len(ring)):
+        out.append(ring[e])
+        out.extend(q for _, q in sorted(inserts[e]))
+    return np.asarray(out, dtype=np.int64)
+
+
+def _curves(
+    rings: list[list[np.ndarray]], labels: list[str]
+) -> tuple[np.ndarray, list[tuple[int, ...]], list[list[list[tuple[int, bool]]]]]:
+    """The distinct segments (point index pairs, smaller first), the parts each bounds, and
+    every part's rings as ``(segment, forward)`` lists."""
+    key_of: dict[tuple[int, int], int] = {}
+    owners: list[list[int]] = []
+    directions: list[list[bool]] = []
+    uses = []
+    for p, part_rings in enumerate(rings):
+        part_uses = []
+        for r in part_rings:
+            ring_uses = []
+            for i, j in zip(r.tolist(), np.roll(r, -1).tolist(), strict=True):
+                key = (min(i, j), max(i, j))
+                c = key_of.setdefault(key, len(key_of))
+                if c == len(owners):
+                    owners.append([])
+                    directions.append([])
+                owners[c].append(p)
+                directions[c].append(i < j)
+                ring_uses.append((c, i < j))
+            part_uses.append(ring_uses)
+        uses.append(part_uses)
+    for c, own in enumerate(owners):
+        if len(own) > 2 or (
+            len(own) == 2 and (own[0] == own[1] or directions[c][0] == directions[c][1])
+        ):
+            who = " and ".join(sorted({f"'{labels[p]}'" for p in own}))
+            raise DomainError(f"regions {who} overlap along a boundary segment")
+    curves = np.array(sorted(key_of, key=key_of.get), dtype=np.int64).reshape(-1, 2)
+    return curves, [tuple(o) for o in owners], uses
