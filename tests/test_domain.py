@@ -139,3 +139,17 @@ def test_boundary_points_kept_bit_for_bit():
     ring = np.c_[np.cos(t), np.sin(t)] * rng.uniform(0.8, 1.2, (40, 1)) * 123.456
     d = parse_domain(ring.tolist())
     assert sorted(map(tuple, d.outer.tolist())) == sorted(map(tuple, ring.tolist()))
+
+
+def test_collinear_segments_apart_do_not_cross():
+    """Rounding makes the orientation signs of collinear segments noise; two segments on one
+    line with a gap between them must not count as crossing (a boundary along a cut line that
+    passes a hole has such pairs)."""
+    from freemesh.geom.planar import segments_cross
+
+    rng = np.random.default_rng(7)
+    p = rng.uniform(-1, 1, (20_000, 2))
+    d = rng.normal(size=(20_000, 2))
+    t = np.sort(rng.uniform(0, 1, (20_000, 4)), axis=1)
+    a, b, c, e = (p + t[:, k, None] * d for k in range(4))
+    assert not segments_cross(a, b, c, e).any()

@@ -2,7 +2,8 @@
 
 Quads are filled by their element quality (paper eq. 14,
 :func:`freemesh.geom.quality.element_quality`, range [0, 1]); triangles, which that measure
-does not cover, are drawn hatched in light grey. Axes are y-up with equal aspect. The figure
+does not cover, are drawn hatched in light grey. In a mesh of several regions the interfaces
+between them are drawn in thick red lines. Axes are y-up with equal aspect. The figure
 is rendered by matplotlib's Agg canvas directly, without pyplot, so no display is needed and no
 global figure state is touched (safe in threads).
 """
@@ -13,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.collections import PolyCollection
+from matplotlib.collections import LineCollection, PolyCollection
 from matplotlib.figure import Figure
 
 from freemesh.geom.mesh import Mesh
@@ -45,6 +46,18 @@ def default_title(mesh: Mesh) -> str:
     head = " on ".join(str(s) for s in (method, domain) if s)
     counts = f"{len(mesh.quads)} quads, {len(mesh.triangles)} triangles"
     return f"{head}: {counts}" if head else counts
+
+
+def interface_edges(mesh: Mesh) -> np.ndarray:
+    """Edges ``(E, 2)`` whose two quads are in different regions."""
+    q = mesh.quads
+    sides = np.stack([q.reshape(-1), np.roll(q, -1, axis=1).reshape(-1)], axis=1)
+    key = np.sort(sides, axis=1)
+    region = np.repeat(mesh.quad_region, 4)
+    order = np.lexsort((key[:, 1], key[:, 0]))
+    key, region = key[order], region[order]
+    same = (key[1:] == key[:-1]).all(axis=1) & (region[1:] != region[:-1])
+    return key[:-1][same]
 
 
 def _figure(mesh: Mesh, title: str) -> Figure:
@@ -85,6 +98,10 @@ def _figure(mesh: Mesh, title: str) -> Figure:
                 linewidths=lw,
                 hatch="///" if hatched else None,
             )
+        )
+    if mesh.quad_region is not None:
+        ax.add_collection(
+            LineCollection(nodes[interface_edges(mesh)], colors="red", linewidths=4 * lw + 0.5)
         )
 
     margin = 0.02 * span

@@ -14,13 +14,16 @@ import time
 
 import numpy as np
 
-from freemesh.errors import MeshingError
+from freemesh.errors import MeshingError, one_line
 from freemesh.extraction.attempts import mesh_until_done
 from freemesh.extraction.mesher import MesherConfig
 from freemesh.extraction.policy import Policy
 from freemesh.geom.domain import Domain
 from freemesh.geom.mesh import Mesh, mesh_edges
-from freemesh.geom.regions import RegionSet
+from freemesh.geom.regions import RegionSet, halved
+
+#: How many times a geometry that no rung meshes gets its boundary segments halved.
+HALVINGS = 2
 
 
 def mesh_geometry(
@@ -29,10 +32,43 @@ def mesh_geometry(
     config: MesherConfig | None = None,
     seed: int = 0,
 ) -> Mesh:
-    """A domain meshed by :func:`mesh_until_done`, a region set by :func:`mesh_regions`."""
-    if isinstance(geometry, RegionSet):
-        return mesh_regions(geometry, policy, config, seed)
-    return mesh_until_done(geometry, policy, config, seed=seed)
+    """A domain meshed by :func:`mesh_until_done`, a region set by :func:`mesh_regions`.
+
+    When no rung of the ladder finishes, the boundary is too coarse for the policy where it
+    is narrow (a target size larger than a wedge or a neck is wide): every boundary segment is
+    halved (:func:`freemesh.geom.regions.halved`, all points kept) and meshing tried again, up
+    to :data:`HALVINGS` times, with a warning in ``meta``.
+    """
+    t0 = time.perf_counter()
+    reasons = []
+    for k in range(HALVINGS + 1):
+        try:
+            if isinstance(geometry, RegionSet):
+                mesh = mesh_regions(geometry, policy, config, seed)
+            else:
+                mesh = mesh_until_done(geometry, policy, config, seed=seed)
+        except MeshingError as exc:
+            reasons.append(str(exc))
+            if k == HALVINGS:
+                raise MeshingError(
+                    f"{reasons[0]} (and with every boundary segment halved, {HALVINGS} times: "
+                    f"{exc})",
+                    partial=exc.partial,
+                ) from None
+            geometry = halved(geometry)
+            continue
+        if k == 0:
+            return mesh
+        note = (
+            f"meshed with every boundary segment split into {2**k} (the boundary as given "
+            f"left no finished mesh: {one_line(MeshingError(reasons[0]))[:120]})"
+        )
+        return mesh.with_meta(
+            warnings=[*mesh.meta.get("warnings", []), note],
+            seconds=time.perf_counter() - t0,
+            boundary_halved=k,
+        )
+    raise AssertionError("unreachable")
 
 
 def mesh_regions(

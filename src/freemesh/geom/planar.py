@@ -85,8 +85,15 @@ def segments_cross(
     o2 = cross2(ab, d - a)
     o3 = cross2(cd, a - c)
     o4 = cross2(cd, b - c)
-    proper = (((o1 > eps) & (o2 < -eps)) | ((o1 < -eps) & (o2 > eps))) & (
-        ((o3 > eps) & (o4 < -eps)) | ((o3 < -eps) & (o4 > eps))
+    # A proper crossing also needs the bounding boxes to overlap: for two collinear segments
+    # the orientation signs are rounding noise and may "cross" far apart.
+    boxes = np.all(
+        (np.minimum(a, b) <= np.maximum(c, d)) & (np.minimum(c, d) <= np.maximum(a, b)), axis=-1
+    )
+    proper = (
+        (((o1 > eps) & (o2 < -eps)) | ((o1 < -eps) & (o2 > eps)))
+        & (((o3 > eps) & (o4 < -eps)) | ((o3 < -eps) & (o4 > eps)))
+        & boxes
     )
     # Touching / collinear cases: an endpoint of one lies on the other segment.
     on = (

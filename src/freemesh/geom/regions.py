@@ -23,7 +23,7 @@ Steps (:func:`conforming_regions`):
 from __future__ import annotations
 
 import heapq
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -53,6 +53,18 @@ class RegionSet:
     @property
     def n_boundary_edges(self) -> int:
         return sum(p.n_boundary_edges for p in self.parts)
+
+
+def halved(geometry: Domain | RegionSet) -> Domain | RegionSet:
+    """Every boundary segment split at its midpoint ``0.5 * (a + b)``: the same float pair from
+    either end, so parts that shared a segment share its midpoint. Every part stays even."""
+    if isinstance(geometry, RegionSet):
+        return replace(geometry, parts=tuple(halved(p) for p in geometry.parts))
+    rings = []
+    for ring in geometry.rings:
+        mids = 0.5 * (ring + np.roll(ring, -1, axis=0))
+        rings.append(np.stack([ring, mids], axis=1).reshape(-1, 2))
+    return replace(geometry, outer=rings[0], holes=tuple(rings[1:]), reversed_input=())
 
 
 def parity_increments(

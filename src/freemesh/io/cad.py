@@ -1,12 +1,16 @@
 """CAD parts (STEP, IGES, BREP, .geo) read by Gmsh's OCC kernel, their boundary discretised by
 Gmsh's own 1D meshing at a target size, so every boundary node lies on the exact curve.
 
-The part must have one planar face in a plane ``z = const`` (a face of several loops: an outer
-contour and holes). Each of its curves gets ``round(length / size)`` segments (at least three
-on a closed curve, a full circle), one more on the best-suited curve when the total is odd
-(:func:`freemesh.geom.discretise.segment_counts`); the curves are made transfinite with those
-counts and meshed in 1D; the line elements are chained into closed rings, which
-:func:`freemesh.geom.domain.parse_domain` orients (outer counter-clockwise, holes clockwise).
+The part's faces must be planar and lie in a plane ``z = const`` (a face may have several
+loops: an outer contour and holes). Several faces are regions of one mesh: OCC's boolean
+fragment makes touching faces share their curves (overlapping faces are refused), and each face
+is a region named by its CAD label (``face1``, ... when it has none). Each curve gets
+``round(length / size)`` segments (at least three on a closed curve, a full circle), and one
+more on the fewest best-suited curves that make every face's total even
+(:func:`freemesh.geom.regions.parity_increments`); the curves are made transfinite with those
+counts and meshed in 1D, so a shared curve has one set of nodes; each face's line elements are
+chained into closed rings, which :func:`freemesh.geom.domain.parse_domain` orients (outer
+counter-clockwise, holes clockwise).
 Every failure is a one-line :class:`~freemesh.errors.DomainError`.
 
 Gmsh is a process-wide singleton: this holds :data:`freemesh.io.gmsh_lock.GMSH_LOCK` while it
@@ -15,23 +19,25 @@ runs.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from freemesh.errors import DomainError, one_line
 from freemesh.geom import planar
-from freemesh.geom.discretise import MAX_ELEMENTS, expected_elements, segment_counts
+from freemesh.geom.discretise import MAX_ELEMENTS, expected_elements, extra_segment_cost
 from freemesh.geom.domain import Domain, parse_domain
+from freemesh.geom.regions import RegionSet, parity_increments
 from freemesh.io.gmsh_lock import GMSH_LOCK
 
 #: Extensions read through Gmsh's OCC kernel.
 CAD_EXTENSIONS = (".step", ".stp", ".iges", ".igs", ".brep", ".geo")
 
 
-def load_cad(path: str | Path, size: float) -> Domain:
-    """The planar face of a CAD file as a :class:`Domain` with boundary nodes about ``size``
-    apart (module docstring)."""
+def load_cad(path: str | Path, size: float) -> Domain | RegionSet:
+    """The planar faces of a CAD file with boundary nodes about ``size`` apart (module
+    docstring): a :class:`Domain` for one face, a :class:`RegionSet` for several."""
     p = Path(path)
     if not p.is_file():
         raise DomainError(f"cannot read '{p}': no such file")
@@ -41,48 +47,79 @@ def load_cad(path: str | Path, size: float) -> Domain:
         gmsh.initialize(readConfigFiles=False, interruptible=False)
         try:
             gmsh.option.setNumber("General.Terminal", 0)
-            rings = _face_rings(gmsh, p, size)
+            faces = _face_rings(gmsh, p, size)
         except DomainError:
             raise
         except Exception as exc:  # Gmsh raises plain Exception with its last error
             raise DomainError(f"cannot read CAD file '{p}': {one_line(exc)}") from None
         finally:
             gmsh.finalize()
-    outer = max(range(len(rings)), key=lambda k: abs(planar.signed_area(rings[k])))
-    holes = [r.tolist() for k, r in enumerate(rings) if k != outer]
-    return parse_domain(
-        {"name": p.stem, "outer": rings[outer].tolist(), "holes": holes}, odd_boundary="error"
+    domains = [_face_domain(name, rings) for name, rings in faces]
+    if len(domains) == 1:
+        return replace(domains[0], name=p.stem)
+    return RegionSet(
+        name=p.stem,
+        names=tuple(d.name for d in domains),
+        parts=tuple(domains),
+        part_region=tuple(range(len(domains))),
+        warnings=tuple(w for d in domains for w in d.warnings),
     )
 
 
-def _face_rings(gmsh, p: Path, size: float) -> list[np.ndarray]:
+def _face_domain(name: str, rings: list[np.ndarray]) -> Domain:
+    outer = max(range(len(rings)), key=lambda k: abs(planar.signed_area(rings[k])))
+    holes = [r.tolist() for k, r in enumerate(rings) if k != outer]
+    try:
+        return parse_domain(
+            {"name": name, "outer": rings[outer].tolist(), "holes": holes},
+            odd_boundary="error",
+            duplicate_tolerance=0.0,
+        )
+    except DomainError as exc:
+        raise DomainError(f"face '{name}': {exc}") from None
+
+
+def _face_rings(gmsh, p: Path, size: float) -> list[tuple[str, list[np.ndarray]]]:
+    """Every face's name and boundary rings, its curves meshed at about ``size`` with counts
+    that make every face's boundary even."""
+    occ = gmsh.model.occ
     if p.suffix.lower() == ".geo":
         gmsh.open(str(p))
     else:
-        gmsh.model.occ.importShapes(str(p))
-        gmsh.model.occ.synchronize()
+        occ.importShapes(str(p))
+        occ.synchronize()
     faces = gmsh.model.getEntities(2)
     if not faces:
         raise DomainError(f"CAD file '{p}' has no face to mesh")
-    if len(faces) > 1:
-        raise DomainError(
-            f"CAD file '{p}' has {len(faces)} faces; one planar face is supported so far"
-        )
-    tag = faces[0][1]
-    kind = gmsh.model.getType(2, tag)
-    if kind not in ("Plane", "Plane surface"):
-        raise DomainError(f"the face of CAD file '{p}' is not planar (a {kind} surface)")
-    area = gmsh.model.occ.getMass(2, tag) if p.suffix.lower() != ".geo" else 0.0
+    for _, tag in faces:
+        kind = gmsh.model.getType(2, tag)
+        if kind not in ("Plane", "Plane surface"):
+            raise DomainError(f"face {tag} of CAD file '{p}' is not planar (a {kind} surface)")
+    names = _face_names(gmsh, faces)
+    if len(faces) > 1 and p.suffix.lower() != ".geo":
+        faces = _fragmented(gmsh, p, faces)
+    area = sum(occ.getMass(2, t) for _, t in faces) if p.suffix.lower() != ".geo" else 0.0
     if expected_elements(area, size) > MAX_ELEMENTS:
         raise DomainError(
             f"--size {size:g} asks for about {expected_elements(area, size):.3g} elements on "
             f"'{p.name}' (area {area:g}); more than {MAX_ELEMENTS:,} is refused"
         )
-    curves = sorted({abs(c) for _, c in gmsh.model.getBoundary([(2, tag)], oriented=False)})
-    lengths = np.array([gmsh.model.occ.getMass(1, c) if p.suffix.lower() != ".geo"
-                        else _curve_length(gmsh, c) for c in curves])  # fmt: skip
+    bounds = [
+        sorted({abs(c) for _, c in gmsh.model.getBoundary([f], oriented=False)}) for f in faces
+    ]
+    curves = sorted({c for b in bounds for c in b})
+    owners = [tuple(k for k, b in enumerate(bounds) if c in b) for c in curves]
+    lengths = np.array(
+        [
+            occ.getMass(1, c) if p.suffix.lower() != ".geo" else _curve_length(gmsh, c)
+            for c in curves
+        ]
+    )
     closed = np.array([_is_closed(gmsh, c) for c in curves])
-    counts = segment_counts(lengths, size, np.where(closed, 3, 1))
+    counts = np.maximum(np.where(closed, 3, 1), np.rint(lengths / size).astype(np.int64))
+    counts = parity_increments(
+        counts, owners, extra_segment_cost(lengths, counts, size), len(faces)
+    )
     for c, n in zip(curves, counts, strict=True):
         gmsh.model.mesh.setTransfiniteCurve(c, int(n) + 1)
     gmsh.model.mesh.generate(1)
@@ -91,10 +128,37 @@ def _face_rings(gmsh, p: Path, size: float) -> list[np.ndarray]:
     extent = float(np.ptp(xyz[:, :2], axis=0).max()) if len(xyz) else 0.0
     if len(xyz) and np.ptp(xyz[:, 2]) > 1e-9 * max(extent, 1e-300):
         raise DomainError(
-            f"the face of CAD file '{p}' is not in a plane z = const (z from "
+            f"the faces of CAD file '{p}' are not in a plane z = const (z from "
             f"{xyz[:, 2].min():g} to {xyz[:, 2].max():g}); rotate the part into the XY plane"
         )
-    return _chain(gmsh, curves)
+    return [(names[k], _chain(gmsh, b)) for k, b in enumerate(bounds)]
+
+
+def _face_names(gmsh, faces: list[tuple[int, int]]) -> list[str]:
+    """A face's CAD label (the last part of Gmsh's entity name), unless it is missing, repeated
+    or the STEP translator's own (``Open CASCADE STEP translator ...``): then ``face<k>``."""
+    labels = [gmsh.model.getEntityName(2, t).split("/")[-1].strip() for _, t in faces]
+    return [
+        label
+        if label and not label.startswith("Open CASCADE") and labels.count(label) == 1
+        else f"face{k + 1}"
+        for k, label in enumerate(labels)
+    ]
+
+
+def _fragmented(gmsh, p: Path, faces: list[tuple[int, int]]) -> list[tuple[int, int]]:
+    """The faces made to share the curves where they touch (OCC's boolean fragment); faces
+    that overlap are refused."""
+    occ = gmsh.model.occ
+    before = sum(occ.getMass(2, t) for _, t in faces)
+    _, pieces = occ.fragment(faces[:1], faces[1:])
+    occ.synchronize()
+    if any(len(piece) != 1 for piece in pieces):
+        raise DomainError(f"faces of CAD file '{p}' overlap; regions must only touch")
+    out = [piece[0] for piece in pieces]  # in the order of ``faces``
+    if abs(sum(occ.getMass(2, t) for _, t in out) - before) > 1e-9 * before:
+        raise DomainError(f"faces of CAD file '{p}' overlap; regions must only touch")
+    return out
 
 
 def _curve_length(gmsh, c: int) -> float:
@@ -139,4 +203,3 @@ def _chain(gmsh, curves: list[int]) -> list[np.ndarray]:
             prev, at = at, nxt
         rings.append(np.array([xy[t] for t in ring]))
     return rings
-
