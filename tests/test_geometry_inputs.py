@@ -312,3 +312,80 @@ def test_progress_bars_only_on_a_terminal(monkeypatch, capsys):
     assert "counting" in terminal.getvalue()
     monkeypatch.setenv("FREEMESH_PROGRESS", "0")
     assert not bars.enabled()
+
+
+def test_sizing_on_curves_by_hand():
+    from freemesh.geom.discretise import Sizing, curve_counts
+
+    s = Sizing(4.0)
+    # A circle of radius 7: 2 pi 7 / 12 = 3.665 < 4; radius 10: 5.24, the size wins; a line: 4;
+    # curvature 10: 0.052, held at size / 8 = 0.5.
+    assert np.allclose(s.local([1 / 7, 1 / 10, 0.0, 10.0]), [2 * np.pi * 7 / 12, 4, 4, 0.5])
+    assert np.allclose(Sizing(4.0, size_min=1.0, size_max=3.0).local([0.0, 10.0]), [3.0, 1.0])
+    # The r = 7 hole (length 43.98): 12 segments, not round(43.98 / 4) = 11.
+    assert curve_counts(np.array([2 * np.pi * 7, 20.0]), np.array([1 / 7, 0.0]), s).tolist() == [
+        12,
+        5,
+    ]
+
+
+def test_size_min_and_max_on_the_command_line(tmp_path, capsys):
+    import ezdxf
+
+    doc = ezdxf.new()
+    doc.modelspace().add_lwpolyline([(0, 0), (40, 0), (40, 20), (0, 20)], close=True)
+    doc.modelspace().add_circle((10, 10), 2.0)
+    src = tmp_path / "c.dxf"
+    doc.saveas(src)
+
+    def hole_segments(*flags):
+        out = tmp_path / "m.json"
+        assert main(["mesh", str(src), "--size", "4", *flags, "-o", str(out)]) == 0
+        m = read_mesh(out)
+        r = np.hypot(m.nodes[:, 0] - 10, m.nodes[:, 1] - 10)
+        return int((np.abs(r - 2) < 1e-9).sum())
+
+    # The hole (r = 2): 2 pi 2 / 12 = 1.05 per segment: 12; held at --size-min 2: about 6
+    # (at least 8, one per 45 degrees); --size-max 2 makes the straight sides finer.
+    assert hole_segments() == 12
+    assert hole_segments("--size-min", "2") == 8
+    assert hole_segments("--size-max", "2") == 12
+    for flags, words in (
+        (["--size-min", "0"], "--size-min must be a positive"),
+        (["--size-max", "-1"], "--size-max must be a positive"),
+    ):
+        assert main(["mesh", str(src), "--size", "4", *flags, "-o", str(tmp_path / "x.json")]) == 2
+        assert words in capsys.readouterr().err
+    assert main(["mesh", str(src), "--size-min", "1", "-o", str(tmp_path / "x.json")]) == 2
+    assert "need --size" in capsys.readouterr().err
+
+
+def test_dxf_splines_closed_and_in_a_chain(tmp_path):
+    import ezdxf
+
+    doc = ezdxf.new()
+    msp = doc.modelspace()
+    # Outer: a line along the bottom and an open spline arching over it, end to end.
+    msp.add_line((0, 0), (40, 0))
+    msp.add_spline([(40, 0), (38, 12), (20, 22), (2, 12), (0, 0)])
+    # A closed spline hole: an ellipse through 13 fit points, the last the first (semi-axes 6
+    # and 3 at (20, 8)).
+    t = np.linspace(0, 2 * np.pi, 13)
+    msp.add_spline([(20 + 6 * np.cos(a), 8 + 3 * np.sin(a)) for a in t])
+    src = tmp_path / "s.dxf"
+    doc.saveas(src)
+    out = tmp_path / "s.json"
+    assert main(["mesh", str(src), "--size", "1.5", "-o", str(out)]) == 0
+    mesh = read_mesh(out)
+    assert len(mesh.triangles) == 0 and mesh_quality(mesh)["non_convex_quads"] == 0
+    # The hole's boundary nodes lie on the ellipse (the spline through its points, within
+    # 3 %: a fit-point spline strays most near its unconstrained ends); its curvature is
+    # largest at the ends of the long axis, 6 / 3^2, which sets the spacing all round:
+    # 2 pi 1.5 / 12 = 0.79 on its 29.06 length, about 37 segments.
+    boundary = np.flatnonzero(boundary_node_mask(len(mesh.nodes), mesh.quads))
+    r = np.hypot((mesh.nodes[boundary, 0] - 20) / 6, (mesh.nodes[boundary, 1] - 8) / 3)
+    assert (np.abs(r[r < 1.5] - 1) < 0.03).all()
+    assert 30 <= (r < 1.5).sum() <= 50  # the path's turning overestimates it a little
+    # The outer contour's nodes: the line's at the size (round(40 / 1.5) = 27 segments).
+    assert (np.abs(mesh.nodes[boundary, 1]) < 1e-9).sum() == 28
+    assert 500 < mesh.area() < 40 * 22

@@ -175,24 +175,14 @@ def test_a_multipolygon_is_one_region_of_touching_parts():
 def _three_faces(path, overlap: bool = False):
     """A STEP file of three faces: a plate with a hole, the disk filling it, a tab touching
     half of the plate's right edge (or overlapping it)."""
-    import gmsh
 
-    from freemesh.io.gmsh_lock import GMSH_LOCK
+    def build(occ):
+        plate = occ.addRectangle(0, 0, 0, 60, 40)
+        disk = occ.addDisk(30, 20, 0, 10, 10)
+        occ.cut([(2, plate)], [(2, disk)], removeTool=False)
+        occ.addRectangle(50 if overlap else 60, 0, 0, 30, 20)
 
-    with GMSH_LOCK:
-        gmsh.initialize(readConfigFiles=False, interruptible=False)
-        try:
-            gmsh.option.setNumber("General.Terminal", 0)
-            occ = gmsh.model.occ
-            plate = occ.addRectangle(0, 0, 0, 60, 40)
-            disk = occ.addDisk(30, 20, 0, 10, 10)
-            occ.cut([(2, plate)], [(2, disk)], removeTool=False)
-            occ.addRectangle(50 if overlap else 60, 0, 0, 30, 20)
-            occ.synchronize()
-            gmsh.write(str(path))
-        finally:
-            gmsh.finalize()
-    return path
+    return _occ_file(path, build)
 
 
 def test_step_faces_are_regions(tmp_path):
@@ -351,3 +341,56 @@ def test_halving_shares_midpoints_and_is_the_fallback(monkeypatch):
     monkeypatch.setattr(meshing, "mesh_until_done", never)
     with pytest.raises(MeshingError, match="halved, 2 times"):
         meshing.mesh_geometry(rs, load_shipped_policy())
+
+
+def _occ_file(path, build):
+    import gmsh
+
+    from freemesh.io.gmsh_lock import GMSH_LOCK
+
+    with GMSH_LOCK:
+        gmsh.initialize(readConfigFiles=False, interruptible=False)
+        try:
+            gmsh.option.setNumber("General.Terminal", 0)
+            build(gmsh.model.occ)
+            gmsh.model.occ.synchronize()
+            gmsh.write(str(path))
+        finally:
+            gmsh.finalize()
+    return path
+
+
+def test_a_face_in_a_tilted_plane_is_meshed_in_its_own_axes(tmp_path, capsys):
+    def tilted(occ):
+        plate = occ.addRectangle(0, 0, 0, 40, 20)
+        hole = occ.addDisk(12, 10, 0, 4, 4)
+        occ.cut([(2, plate)], [(2, hole)])
+        occ.rotate(occ.getEntities(2), 0, 0, 0, 1, 1, 0, 0.7)
+        occ.translate(occ.getEntities(2), 3, -2, 5)
+
+    src = _occ_file(tmp_path / "tilted.step", tilted)
+    out = tmp_path / "t.json"
+    assert main(["mesh", str(src), "--size", "2", "-o", str(out)]) == 0
+    assert "plane's own axes" in capsys.readouterr().err
+    mesh = read_mesh(out)
+    assert abs(mesh.area() - (800 - np.pi * 16)) < 0.01 * 800
+    assert mesh_quality(mesh)["non_convex_quads"] == 0 and len(mesh.triangles) == 0
+    assert any("plane's own axes" in w for w in mesh.meta["warnings"])
+
+
+def test_non_planar_and_non_coplanar_faces_are_refused(tmp_path, capsys):
+    def cylinder(occ):
+        occ.addCylinder(0, 0, 0, 0, 0, 10, 3)
+
+    def folded(occ):
+        occ.addRectangle(0, 0, 0, 10, 10)
+        occ.addRectangle(20, 0, 0, 10, 10)
+        occ.rotate([(2, 2)], 20, 0, 0, 0, 1, 0, 0.5)
+
+    for build, words in ((cylinder, "not planar"), (folded, "not in one plane")):
+        src = _occ_file(tmp_path / f"{build.__name__}.step", build)
+        out = tmp_path / "x.json"
+        assert main(["mesh", str(src), "--size", "1", "-o", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: ") and err.count("\n") == 1 and words in err, err
+        assert not out.exists()

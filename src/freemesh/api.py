@@ -17,7 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from freemesh.errors import DomainError
-from freemesh.geom.domain import Domain, parse_domain
+from freemesh.geom.discretise import Sizing
+from freemesh.geom.domain import Domain
 from freemesh.geom.mesh import Mesh as _Mesh
 from freemesh.geom.regions import RegionSet
 
@@ -58,15 +59,20 @@ def mesh(
     seed: int = 0,
     cleanup: bool = True,
     model: str | Path | None = None,
+    size_min: float | None = None,
+    size_max: float | None = None,
 ) -> Mesh:
     """Mesh ``geometry`` with all quads (module docstring); ``size`` discretises its boundary at
-    about that size first (needed for CAD files), ``model`` names a policy file (default: the
-    shipped one)."""
+    about that size first (needed for CAD files), ``size_min`` / ``size_max`` bound it on curved
+    CAD and DXF boundaries (:class:`freemesh.geom.discretise.Sizing`), ``model`` names a
+    policy file (default: the shipped one)."""
     from freemesh.extraction.mesher import MesherConfig
     from freemesh.extraction.policy import MLPPolicy, load_shipped_policy
     from freemesh.extraction.regions import mesh_geometry
 
-    domain = as_domain(geometry, size)
+    if size is None and (size_min is not None or size_max is not None):
+        raise DomainError("size_min and size_max need a size")
+    domain = as_domain(geometry, size if size is None else Sizing(size, size_min, size_max))
     policy = MLPPolicy.load(model) if model is not None else load_shipped_policy()
     out = mesh_geometry(domain, policy, MesherConfig(cleanup=cleanup), seed=seed)
     return Mesh(
@@ -78,36 +84,32 @@ def mesh(
     )
 
 
-def as_domain(geometry: Any, size: float | None = None) -> Domain | RegionSet:
+def as_domain(geometry: Any, size: float | Sizing | None = None) -> Domain | RegionSet:
     """The :class:`Domain` (or :class:`RegionSet`, for several polygons) of any geometry the
     API takes."""
     from freemesh.io.geometry_files import (
-        at_size,
-        check_count,
-        check_size,
+        checked_sizing,
         load_geometry,
+        polygon_domain,
         shapely_geometry,
     )
 
     if isinstance(geometry, str | Path):
         return load_geometry(geometry, size)
-    if size is not None:
-        check_size(size)
+    sizing = checked_sizing(size)
+    h = None if sizing is None else sizing.straight
     if isinstance(geometry, dict) and geometry:
         regions = [(str(k), _shapely_polygons(g)) for k, g in geometry.items()]
-        return shapely_geometry(regions, "regions", size, "split")
+        return shapely_geometry(regions, "regions", h, "split")
     kind = type(geometry).__name__
     if kind in ("Polygon", "MultiPolygon"):
-        return shapely_geometry(
-            [("polygon", _shapely_polygons(geometry))], "polygon", size, "split"
-        )
+        return shapely_geometry([("polygon", _shapely_polygons(geometry))], "polygon", h, "split")
     if isinstance(geometry, list | tuple) and geometry:
         try:
             rings = [[[float(x), float(y)] for x, y in ring] for ring in geometry]
         except (TypeError, ValueError):
             raise DomainError("geometry must be a list of rings of (x, y) points") from None
-        domain = parse_domain({"name": "rings", "outer": rings[0], "holes": rings[1:]})
-        return at_size(check_count(domain, size), size) if size is not None else domain
+        return polygon_domain({"name": "rings", "outer": rings[0], "holes": rings[1:]}, "rings", h)
     raise DomainError(
         "geometry must be a shapely Polygon or MultiPolygon, a dict of them by region name, a "
         f"file path or a list of rings, not {kind}"

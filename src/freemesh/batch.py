@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from freemesh.errors import FreeMeshError, MeshingError, one_line
+from freemesh.geom.discretise import Sizing
 
 
 @dataclass(frozen=True)
@@ -23,7 +24,7 @@ class Job:
 
     source: Path
     target: Path
-    size: float | None
+    size: Sizing | float | None
     model: Path | None
     seed: int
     cleanup: bool

@@ -40,8 +40,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "-o", "--output", type=Path, required=True, help="the mesh file; a directory for several"
     )
-    p.add_argument("--format", choices=["json", "msh", "vtu", "inp"], default="json",
-                   help="output format of a batch (default json)")  # fmt: skip
+    p.add_argument(
+        "--format",
+        choices=["json", "msh", "vtu", "inp"],
+        default="json",
+        help="output format of a batch (default json)",
+    )
     p.add_argument("--jobs", type=int, default=1, help="processes for a batch (default 1)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--model", type=Path, default=None, help="policy file (default: shipped)")
@@ -51,6 +55,15 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=None,
         help="discretise every boundary curve at about this size (needed for CAD files)",
+    )
+    p.add_argument(
+        "--size-min",
+        type=float,
+        default=None,
+        help="smallest segment on curved boundaries (default size/8)",
+    )
+    p.add_argument(
+        "--size-max", type=float, default=None, help="largest segment anywhere (default: the size)"
     )
     p.add_argument("--odd-boundary", choices=["split", "error"], default="split")
     p.add_argument(
@@ -173,11 +186,22 @@ def cmd_mesh(args: argparse.Namespace) -> int:
     (source,) = args.domain
     check_output_path(args.output, SUPPORTED_EXTENSIONS)
     policy = MLPPolicy.load(args.model) if args.model else load_shipped_policy()
-    domain = load_geometry(source, args.size, odd_boundary=args.odd_boundary)
+    domain = load_geometry(source, sizing(args), odd_boundary=args.odd_boundary)
     _warn(domain.warnings)
     mesh = mesh_geometry(domain, policy, MesherConfig(cleanup=args.cleanup), seed=args.seed)
     write_mesh(mesh, args.output)
     return 0
+
+
+def sizing(args: argparse.Namespace):
+    """``--size`` with its bounds (:class:`freemesh.geom.discretise.Sizing`), or None."""
+    from freemesh.geom.discretise import Sizing
+
+    if args.size is None:
+        if args.size_min is not None or args.size_max is not None:
+            raise UsageError("--size-min and --size-max need --size")
+        return None
+    return Sizing(args.size, args.size_min, args.size_max)
 
 
 def _mesh_batch(args: argparse.Namespace) -> int:
@@ -200,7 +224,7 @@ def _mesh_batch(args: argparse.Namespace) -> int:
         batch.Job(
             p,
             out / f"{p.stem}.{args.format}",
-            args.size,
+            sizing(args),
             args.model,
             args.seed,
             args.cleanup,

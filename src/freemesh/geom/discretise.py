@@ -9,11 +9,64 @@ closest to ``size`` (by the ratio of lengths), so no segment is ever split alone
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 #: More boundary elements than this from a target size is refused (CONTRACTS.md: ``--size``
 #: implying more than 10^6 elements).
 MAX_ELEMENTS = 1_000_000
+
+
+#: A curve gets at least this many segments per full turn of its tangent (each chord then
+#: strays from its arc by under 3.5 % of the radius, r (1 - cos 15 deg)), unless they would
+#: be shorter than the smallest size.
+SEGMENTS_PER_TURN = 12
+
+
+@dataclass(frozen=True)
+class Sizing:
+    """A target size with bounds for curved boundaries: a curve of curvature ``k`` gets
+    segments of ``min(size, 2 pi / (SEGMENTS_PER_TURN k))``, kept within ``[size_min,
+    size_max]`` (defaults ``size / 8`` and ``size``; ``size_max`` below ``size`` caps it)."""
+
+    size: float
+    size_min: float | None = None
+    size_max: float | None = None
+
+    @property
+    def low(self) -> float:
+        return self.size / 8.0 if self.size_min is None else self.size_min
+
+    @property
+    def high(self) -> float:
+        return self.size if self.size_max is None else self.size_max
+
+    @property
+    def straight(self) -> float:
+        """The segment length on a straight curve."""
+        return min(self.size, self.high)
+
+    def local(self, curvature: np.ndarray) -> np.ndarray:
+        """Segment lengths on curves of the given (largest) curvatures."""
+        k = np.abs(np.asarray(curvature, dtype=np.float64))
+        with np.errstate(divide="ignore"):
+            turn = np.where(k > 0, 2.0 * np.pi / (SEGMENTS_PER_TURN * k), np.inf)
+        return np.clip(np.minimum(self.size, turn), min(self.low, self.high), self.high)
+
+
+def as_sizing(size: float | Sizing) -> Sizing:
+    return size if isinstance(size, Sizing) else Sizing(float(size))
+
+
+def curve_counts(
+    lengths: np.ndarray, curvature: np.ndarray, sizing: Sizing, minimum: np.ndarray | None = None
+) -> np.ndarray:
+    """Segments per curve before the parity fix: ``round(L / h)`` at the curve's local size
+    (:meth:`Sizing.local`), at least ``minimum`` (1 by default)."""
+    lengths = np.asarray(lengths, dtype=np.float64)
+    low = np.ones(len(lengths), dtype=np.int64) if minimum is None else np.asarray(minimum)
+    return np.maximum(low, np.rint(lengths / sizing.local(curvature)).astype(np.int64))
 
 
 def segment_counts(
@@ -23,13 +76,21 @@ def segment_counts(
     (1 by default), the total made even by one more segment on the curve it suits best."""
     lengths = np.asarray(lengths, dtype=np.float64)
     low = np.ones(len(lengths), dtype=np.int64) if minimum is None else np.asarray(minimum)
-    counts = np.maximum(low, np.rint(lengths / size).astype(np.int64))
+    return made_even(np.maximum(low, np.rint(lengths / size).astype(np.int64)), lengths, size)
+
+
+def made_even(counts: np.ndarray, lengths: np.ndarray, size: float | np.ndarray) -> np.ndarray:
+    """``counts`` with one more segment on the curve it suits best when the total is odd
+    (``size``: the curves' target segment lengths, one or one per curve)."""
+    counts = np.array(counts, dtype=np.int64)
     if counts.sum() % 2:
         counts[int(np.argmin(extra_segment_cost(lengths, counts, size)))] += 1
     return counts
 
 
-def extra_segment_cost(lengths: np.ndarray, counts: np.ndarray, size: float) -> np.ndarray:
+def extra_segment_cost(
+    lengths: np.ndarray, counts: np.ndarray, size: float | np.ndarray
+) -> np.ndarray:
     """How far from ``size`` each curve's segments would be with one segment more,
     ``|log(L / (n + 1) / size)|``: the curve to lengthen by one is the cheapest."""
     return np.abs(np.log(np.asarray(lengths, dtype=np.float64) / (counts + 1) / size))

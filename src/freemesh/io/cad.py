@@ -1,12 +1,14 @@
 """CAD parts (STEP, IGES, BREP, .geo) read by Gmsh's OCC kernel, their boundary discretised by
 Gmsh's own 1D meshing at a target size, so every boundary node lies on the exact curve.
 
-The part's faces must be planar and lie in a plane ``z = const`` (a face may have several
-loops: an outer contour and holes). Several faces are regions of one mesh: OCC's boolean
+The part's faces must be planar and lie in one plane (a face may have several loops: an outer
+contour and holes); a plane other than ``z = const`` is meshed in its own orthonormal axes,
+with a warning that names them. Several faces are regions of one mesh: OCC's boolean
 fragment makes touching faces share their curves (overlapping faces are refused), and each face
 is a region named by its CAD label (``face1``, ... when it has none). Each curve gets
-``round(length / size)`` segments (at least three on a closed curve, a full circle), and one
-more on the fewest best-suited curves that make every face's total even
+``round(length / h)`` segments, ``h`` the size or on a curved curve the local size of its
+largest curvature (:class:`freemesh.geom.discretise.Sizing`), at least three on a closed
+curve, and one more on the fewest best-suited curves that make every face's total even
 (:func:`freemesh.geom.regions.parity_increments`); the curves are made transfinite with those
 counts and meshed in 1D, so a shared curve has one set of nodes; each face's line elements are
 chained into closed rings, which :func:`freemesh.geom.domain.parse_domain` orients (outer
@@ -26,7 +28,14 @@ import numpy as np
 
 from freemesh.errors import DomainError, one_line
 from freemesh.geom import planar
-from freemesh.geom.discretise import MAX_ELEMENTS, expected_elements, extra_segment_cost
+from freemesh.geom.discretise import (
+    MAX_ELEMENTS,
+    Sizing,
+    as_sizing,
+    curve_counts,
+    expected_elements,
+    extra_segment_cost,
+)
 from freemesh.geom.domain import Domain, parse_domain
 from freemesh.geom.regions import RegionSet, parity_increments
 from freemesh.io.gmsh_lock import GMSH_LOCK
@@ -35,7 +44,7 @@ from freemesh.io.gmsh_lock import GMSH_LOCK
 CAD_EXTENSIONS = (".step", ".stp", ".iges", ".igs", ".brep", ".geo")
 
 
-def load_cad(path: str | Path, size: float) -> Domain | RegionSet:
+def load_cad(path: str | Path, size: float | Sizing) -> Domain | RegionSet:
     """The planar faces of a CAD file with boundary nodes about ``size`` apart (module
     docstring): a :class:`Domain` for one face, a :class:`RegionSet` for several."""
     p = Path(path)
@@ -47,7 +56,7 @@ def load_cad(path: str | Path, size: float) -> Domain | RegionSet:
         gmsh.initialize(readConfigFiles=False, interruptible=False)
         try:
             gmsh.option.setNumber("General.Terminal", 0)
-            faces = _face_rings(gmsh, p, size)
+            faces, note = _face_rings(gmsh, p, as_sizing(size))
         except DomainError:
             raise
         except Exception as exc:  # Gmsh raises plain Exception with its last error
@@ -55,14 +64,15 @@ def load_cad(path: str | Path, size: float) -> Domain | RegionSet:
         finally:
             gmsh.finalize()
     domains = [_face_domain(name, rings) for name, rings in faces]
+    notes = (note,) if note else ()
     if len(domains) == 1:
-        return replace(domains[0], name=p.stem)
+        return replace(domains[0], name=p.stem, warnings=domains[0].warnings + notes)
     return RegionSet(
         name=p.stem,
         names=tuple(d.name for d in domains),
         parts=tuple(domains),
         part_region=tuple(range(len(domains))),
-        warnings=tuple(w for d in domains for w in d.warnings),
+        warnings=tuple(w for d in domains for w in d.warnings) + notes,
     )
 
 
@@ -79,9 +89,11 @@ def _face_domain(name: str, rings: list[np.ndarray]) -> Domain:
         raise DomainError(f"face '{name}': {exc}") from None
 
 
-def _face_rings(gmsh, p: Path, size: float) -> list[tuple[str, list[np.ndarray]]]:
+def _face_rings(
+    gmsh, p: Path, sizing: Sizing
+) -> tuple[list[tuple[str, list[np.ndarray]]], str | None]:
     """Every face's name and boundary rings, its curves meshed at about ``size`` with counts
-    that make every face's boundary even."""
+    that make every face's boundary even; and a warning about the plane, if any."""
     occ = gmsh.model.occ
     if p.suffix.lower() == ".geo":
         gmsh.open(str(p))
@@ -99,6 +111,7 @@ def _face_rings(gmsh, p: Path, size: float) -> list[tuple[str, list[np.ndarray]]
     if len(faces) > 1 and p.suffix.lower() != ".geo":
         faces = _fragmented(gmsh, p, faces)
     area = sum(occ.getMass(2, t) for _, t in faces) if p.suffix.lower() != ".geo" else 0.0
+    size = sizing.straight
     if expected_elements(area, size) > MAX_ELEMENTS:
         raise DomainError(
             f"--size {size:g} asks for about {expected_elements(area, size):.3g} elements on "
@@ -116,22 +129,39 @@ def _face_rings(gmsh, p: Path, size: float) -> list[tuple[str, list[np.ndarray]]
         ]
     )
     closed = np.array([_is_closed(gmsh, c) for c in curves])
-    counts = np.maximum(np.where(closed, 3, 1), np.rint(lengths / size).astype(np.int64))
-    counts = parity_increments(
-        counts, owners, extra_segment_cost(lengths, counts, size), len(faces)
-    )
+    curvature = np.array([_largest_curvature(gmsh, c) for c in curves])
+    counts = curve_counts(lengths, curvature, sizing, np.where(closed, 3, 1))
+    cost = extra_segment_cost(lengths, counts, sizing.local(curvature))
+    counts = parity_increments(counts, owners, cost, len(faces))
     for c, n in zip(curves, counts, strict=True):
         gmsh.model.mesh.setTransfiniteCurve(c, int(n) + 1)
     gmsh.model.mesh.generate(1)
     _, coords, _ = gmsh.model.mesh.getNodes(1, -1, includeBoundary=True)
-    xyz = np.asarray(coords).reshape(-1, 3)
-    extent = float(np.ptp(xyz[:, :2], axis=0).max()) if len(xyz) else 0.0
-    if len(xyz) and np.ptp(xyz[:, 2]) > 1e-9 * max(extent, 1e-300):
-        raise DomainError(
-            f"the faces of CAD file '{p}' are not in a plane z = const (z from "
-            f"{xyz[:, 2].min():g} to {xyz[:, 2].max():g}); rotate the part into the XY plane"
-        )
-    return [(names[k], _chain(gmsh, b)) for k, b in enumerate(bounds)]
+    to_plane, note = _plane_coordinates(np.asarray(coords).reshape(-1, 3), p)
+    return [(names[k], _chain(gmsh, b, to_plane)) for k, b in enumerate(bounds)], note
+
+
+def _plane_coordinates(xyz: np.ndarray, p: Path):
+    """The map from 3D points to 2D coordinates in the faces' plane, and a warning when it is
+    not ``z = const``: then the plane's own orthonormal axes (origin and axes in the warning).
+    Faces in different planes are refused."""
+    extent = float(np.ptp(xyz, axis=0).max()) if len(xyz) else 0.0
+    tol = 1e-9 * max(extent, 1e-300)
+    if not len(xyz) or np.ptp(xyz[:, 2]) <= tol:
+        return (lambda x: x[..., :2]), None
+    origin = xyz.mean(axis=0)
+    _, _, axes = np.linalg.svd(xyz - origin, full_matrices=False)
+    u, v, normal = axes
+    if np.abs((xyz - origin) @ normal).max() > tol:
+        raise DomainError(f"the faces of CAD file '{p}' are not in one plane")
+    if np.cross(u, v) @ np.array([0.0, 0.0, 1.0]) < 0:  # keep y-up when looking down z
+        v = -v
+    fmt = lambda a: "(" + ", ".join(f"{c:.6g}" for c in a) + ")"  # noqa: E731
+    note = (
+        f"the part lies in a plane that is not z = const: meshed in the plane's own axes, "
+        f"x along {fmt(u)}, y along {fmt(v)}, from {fmt(origin)}"
+    )
+    return (lambda x: np.stack([(x - origin) @ u, (x - origin) @ v], axis=-1)), note
 
 
 def _face_names(gmsh, faces: list[tuple[int, int]]) -> list[str]:
@@ -161,6 +191,13 @@ def _fragmented(gmsh, p: Path, faces: list[tuple[int, int]]) -> list[tuple[int, 
     return out
 
 
+def _largest_curvature(gmsh, c: int) -> float:
+    """The largest curvature along curve ``c`` (sampled at 33 parameters; 0 on a line)."""
+    lo, hi = gmsh.model.getParametrizationBounds(1, c)
+    k = gmsh.model.getCurvature(1, c, np.linspace(lo[0], hi[0], 33))
+    return float(np.max(np.abs(k))) if len(k) else 0.0
+
+
 def _curve_length(gmsh, c: int) -> float:
     lo, hi = gmsh.model.getParametrizationBounds(1, c)
     t = np.linspace(lo[0], hi[0], 257)
@@ -173,14 +210,15 @@ def _is_closed(gmsh, c: int) -> bool:
     return len({t for _, t in ends}) < 2
 
 
-def _chain(gmsh, curves: list[int]) -> list[np.ndarray]:
-    """The curves' line elements chained into closed rings of node coordinates."""
+def _chain(gmsh, curves: list[int], to_plane) -> list[np.ndarray]:
+    """The curves' line elements chained into closed rings of node coordinates (mapped into
+    the plane by ``to_plane``)."""
     neighbours: dict[int, list[int]] = {}
     xy: dict[int, np.ndarray] = {}
     for c in curves:
         tags, coords, _ = gmsh.model.mesh.getNodes(1, c, includeBoundary=True)
-        for t, x in zip(tags, np.asarray(coords).reshape(-1, 3), strict=True):
-            xy[int(t)] = x[:2]
+        for t, x in zip(tags, to_plane(np.asarray(coords).reshape(-1, 3)), strict=True):
+            xy[int(t)] = x
         _, _, elems = gmsh.model.mesh.getElements(1, c)
         for a, b in np.asarray(elems[0], dtype=np.int64).reshape(-1, 2):
             neighbours.setdefault(int(a), []).append(int(b))

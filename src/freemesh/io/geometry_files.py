@@ -27,7 +27,12 @@ from typing import Any
 import numpy as np
 
 from freemesh.errors import DomainError, one_line
-from freemesh.geom.discretise import MAX_ELEMENTS, discretise_polygon, expected_elements
+from freemesh.geom.discretise import (
+    MAX_ELEMENTS,
+    Sizing,
+    discretise_polygon,
+    expected_elements,
+)
 from freemesh.geom.domain import Domain, OddBoundary, parse_domain
 from freemesh.geom.regions import RegionSet, conforming_regions
 from freemesh.io.cad import CAD_EXTENSIONS, load_cad
@@ -39,21 +44,37 @@ SHAPELY_EXTENSIONS = (".geojson", ".wkt")
 
 
 def load_geometry(
-    path: str | Path, size: float | None = None, odd_boundary: OddBoundary = "split"
+    path: str | Path, size: float | Sizing | None = None, odd_boundary: OddBoundary = "split"
 ) -> Domain | RegionSet:
     """Read a geometry file (module docstring) as a validated domain, or as a region set when
-    it holds several polygons or regions."""
+    it holds several polygons or regions. ``size`` may carry bounds for curved boundaries
+    (:class:`~freemesh.geom.discretise.Sizing`: CAD and DXF curves)."""
     p = Path(path)
     ext = p.suffix.lower()
-    if size is not None:
-        check_size(size)
+    sizing = checked_sizing(size)
     if ext in CAD_EXTENSIONS or ext == ".dxf":
-        if size is None:
+        if sizing is None:
             raise DomainError(f"'{p}' is a CAD file: give the element size with --size")
-        return check_count(load_dxf(p, size) if ext == ".dxf" else load_cad(p, size), size)
+        geometry = load_dxf(p, sizing) if ext == ".dxf" else load_cad(p, sizing)
+        return check_count(geometry, sizing.straight)
+    h = None if sizing is None else sizing.straight
     if ext in SHAPELY_EXTENSIONS:
-        return shapely_geometry(_shapely_regions(p), p.stem, size, odd_boundary)
-    return polygon_domain(read_json(p, "domain file", DomainError), p.stem, size, odd_boundary)
+        return shapely_geometry(_shapely_regions(p), p.stem, h, odd_boundary)
+    return polygon_domain(read_json(p, "domain file", DomainError), p.stem, h, odd_boundary)
+
+
+def checked_sizing(size: float | Sizing | None) -> Sizing | None:
+    """``size`` as a :class:`Sizing`, every number in it checked (:func:`check_size`)."""
+    if size is None:
+        return None
+    if not isinstance(size, Sizing):
+        check_size(size)
+        return Sizing(float(size))
+    check_size(size.size)
+    for flag, value in (("--size-min", size.size_min), ("--size-max", size.size_max)):
+        if value is not None:
+            check_size(value, flag)
+    return size
 
 
 def polygon_domain(
@@ -77,12 +98,12 @@ def at_size(domain: Domain, size: float) -> Domain:
     )
 
 
-def check_size(size: Any) -> None:
+def check_size(size: Any, flag: str = "--size") -> None:
     """Refuse a size that is not a positive finite number."""
     if isinstance(size, bool) or not isinstance(size, int | float) or not math.isfinite(size):
-        raise DomainError(f"--size must be a positive number, not {size!r}")
+        raise DomainError(f"{flag} must be a positive number, not {size!r}")
     if size <= 0:
-        raise DomainError(f"--size must be a positive number, not {size!r}")
+        raise DomainError(f"{flag} must be a positive number, not {size!r}")
 
 
 def check_count(domain: Domain | RegionSet, size: float | None) -> Domain | RegionSet:
