@@ -1,11 +1,16 @@
 """CAD parts at a target size: FreeMesh (``freemesh mesh PART --size H``) beside Gmsh DelQuad
 meshing the same CAD file at the same size with its own discretisation.
 
-The part is the issue's plate (100 x 60, corners rounded r = 8, holes r = 10 at (30, 30) and
-r = 7 at (72, 30)), written as STEP by Gmsh's OCC kernel; or any STEP/IGES/BREP/DXF files given
-(Gmsh reads no DXF: its contours are handed to Gmsh as the same OCC lines and circle arcs).
-Gmsh: OCC import, ``Mesh.MeshSizeMin = Mesh.MeshSizeMax = H``, ``Mesh.Algorithm = 8``, Blossom
-recombination (quad-dominant: triangles may stay). Printed per part and size: the seven metrics,
+The parts: the issue's plate (100 x 60, corners rounded r = 8, holes r = 10 at (30, 30) and
+r = 7 at (72, 30)) written as STEP by Gmsh's OCC kernel; a DXF part written by ezdxf (80 x 50,
+its right side a bulge arc, a hole r = 8); and a STEP part of three faces, regions of one mesh
+(a 60 x 40 plate, the disk r = 10 filling its hole, a 30 x 20 tab on its right edge); or any
+STEP/IGES/BREP/DXF files given (Gmsh reads no DXF: its contours are handed to Gmsh as the same
+OCC lines, circle arcs and splines). Both sides use the same sizing rule: ``H`` on straight
+curves, 12 segments per turn on curved ones, none below ``H / 8`` (Gmsh: OCC import, faces
+fragmented, ``Mesh.MeshSizeMin = H / 8``, ``Mesh.MeshSizeMax = H``,
+``Mesh.MeshSizeFromCurvature = 12``, ``Mesh.Algorithm = 8``, Blossom recombination:
+quad-dominant, triangles may stay). Printed per part and size: the seven metrics,
 quads and triangles, worst scaled Jacobian, seconds (FreeMesh: reading, discretising, meshing
 and clean-up, i.e. all of ``freemesh.mesh``; Gmsh: its ``generate(2)``), elements per second and
 the ratio.
@@ -31,22 +36,50 @@ from freemesh.io.dxf import read_contours
 from freemesh.io.gmsh_lock import GMSH_LOCK
 
 
-def write_plate(path: Path) -> Path:
+def _occ_write(path: Path, build) -> Path:
+    """A CAD file written by Gmsh's OCC kernel from ``build(occ)``."""
     import gmsh
 
     with GMSH_LOCK:
         gmsh.initialize(readConfigFiles=False, interruptible=False)
         try:
             gmsh.option.setNumber("General.Terminal", 0)
-            occ = gmsh.model.occ
-            plate = occ.addRectangle(0, 0, 0, 100, 60, roundedRadius=8)
-            holes = [(2, occ.addDisk(30, 30, 0, 10, 10)), (2, occ.addDisk(72, 30, 0, 7, 7))]
-            occ.cut([(2, plate)], holes)
-            occ.synchronize()
+            build(gmsh.model.occ)
+            gmsh.model.occ.synchronize()
             gmsh.write(str(path))
         finally:
             gmsh.finalize()
     return path
+
+
+def write_plate(path: Path) -> Path:
+    def build(occ):
+        plate = occ.addRectangle(0, 0, 0, 100, 60, roundedRadius=8)
+        holes = [(2, occ.addDisk(30, 30, 0, 10, 10)), (2, occ.addDisk(72, 30, 0, 7, 7))]
+        occ.cut([(2, plate)], holes)
+
+    return _occ_write(path, build)
+
+
+def write_dxf_part(path: Path) -> Path:
+    import ezdxf
+
+    doc = ezdxf.new()
+    corners = [(0, 0, 0, 0, 0), (80, 0, 0, 0, 0.5), (80, 50, 0, 0, 0), (0, 50, 0, 0, 0)]
+    doc.modelspace().add_lwpolyline(corners, format="xyseb", close=True)
+    doc.modelspace().add_circle((30, 25), 8)
+    doc.saveas(path)
+    return path
+
+
+def write_three_faces(path: Path) -> Path:
+    def build(occ):
+        plate = occ.addRectangle(0, 0, 0, 60, 40)
+        disk = occ.addDisk(30, 20, 0, 10, 10)
+        occ.cut([(2, plate)], [(2, disk)], removeTool=False)
+        occ.addRectangle(60, 0, 0, 30, 20)
+
+    return _occ_write(path, build)
 
 
 def _occ_from_dxf(gmsh, path: Path) -> None:
@@ -56,7 +89,11 @@ def _occ_from_dxf(gmsh, path: Path) -> None:
     loops = []
     for contour in read_contours(path):
         curves = []
-        for x0, y0, x1, y1, cx, cy, a0, sweep, r in contour:
+        for x0, y0, x1, y1, cx, cy, a0, sweep, r, spline in contour:
+            if spline is not None:
+                pts = [occ.addPoint(x, y, 0) for x, y in spline[:: max(1, len(spline) // 64)]]
+                curves.append(occ.addSpline([*pts, pts[0]] if x0 == x1 and y0 == y1 else pts))
+                continue
             if not r:
                 curves.append(occ.addLine(occ.addPoint(x0, y0, 0), occ.addPoint(x1, y1, 0)))
                 continue
@@ -93,8 +130,12 @@ def gmsh_delquad(path: Path, size: float) -> tuple[Mesh, float]:
                 _occ_from_dxf(gmsh, path)
             else:
                 gmsh.model.occ.importShapes(str(path))
+                faces = gmsh.model.occ.getEntities(2)
+                if len(faces) > 1:
+                    gmsh.model.occ.fragment(faces[:1], faces[1:])
             gmsh.model.occ.synchronize()
-            for name, value in (("Mesh.MeshSizeMin", size), ("Mesh.MeshSizeMax", size),
+            for name, value in (("Mesh.MeshSizeMin", size / 8), ("Mesh.MeshSizeMax", size),
+                                ("Mesh.MeshSizeFromCurvature", 12),
                                 ("Mesh.Algorithm", 8), ("Mesh.RecombineAll", 1),
                                 ("Mesh.RecombinationAlgorithm", 1)):  # fmt: skip
                 gmsh.option.setNumber(name, value)
@@ -120,7 +161,11 @@ def main() -> None:
     ap.add_argument("--parts", nargs="+", type=Path)
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp())
-    parts = args.parts or [write_plate(tmp / "plate.step")]
+    parts = args.parts or [
+        write_plate(tmp / "plate.step"),
+        write_dxf_part(tmp / "part.dxf"),
+        write_three_faces(tmp / "three_faces.step"),
+    ]
     freemesh.mesh(parts[0], size=max(args.size))  # compiled code loaded before the clock
     rows = []
     for part in parts:
