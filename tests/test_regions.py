@@ -94,7 +94,7 @@ def _check_regions(mesh, polygons: dict) -> None:
     assert all(border.distance(Point(*m)) < 1e-7 * np.sqrt(union.area) for m in mid)
 
 
-def test_two_geojson_regions_at_size_1(tmp_path):
+def test_two_geojson_regions_at_size_1(tmp_path, capsys):
     """The issue's done-when: two polygons sharing an edge, named by properties.name."""
     from shapely.geometry import shape
 
@@ -131,6 +131,10 @@ def test_two_geojson_regions_at_size_1(tmp_path):
     ).all()
     inp = (tmp_path / "m.inp").read_text()
     assert "*ELSET, ELSET=steel" in inp and "*ELSET, ELSET=rubber" in inp
+    # `freemesh check` summarises the region set part by part.
+    assert main(["check", str(src), "--size", "1"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("regions of 'parts': ok, 2 region(s)") and "region 'rubber'" in out
 
 
 def test_a_dict_of_shapely_polygons_with_an_inclusion():

@@ -78,8 +78,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sweep", choices=["threshold", "arch"], required=True)
     p.set_defaults(run=cmd_report)
 
-    p = sub.add_parser("check", help="validate a domain file and summarise it")
+    p = sub.add_parser("check", help="validate a geometry file and summarise it")
     p.add_argument("domain", type=Path)
+    p.add_argument("--size", type=float, default=None, help="as for mesh")
+    p.add_argument("--size-min", type=float, default=None)
+    p.add_argument("--size-max", type=float, default=None)
     p.add_argument("--odd-boundary", choices=["split", "error"], default="split")
     p.set_defaults(run=cmd_check)
 
@@ -154,14 +157,29 @@ def check_output_path(path: Path, allowed: tuple[str, ...]) -> None:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
+    from freemesh.geom.regions import RegionSet
+    from freemesh.io.geometry_files import load_geometry
+
+    geometry = load_geometry(args.domain, sizing(args), odd_boundary=args.odd_boundary)
+    _warn(geometry.warnings)
+    if isinstance(geometry, RegionSet):
+        print(
+            f"regions of '{geometry.name}': ok, {len(geometry.names)} region(s) in "
+            f"{len(geometry.parts)} part(s)"
+        )
+        for k, part in enumerate(geometry.parts):
+            print(f"part {k + 1}, region '{geometry.names[geometry.part_region[k]]}':")
+            _summary(part)
+        return 0
+    print(f"domain '{geometry.name}': ok")
+    _summary(geometry)
+    return 0
+
+
+def _summary(domain) -> None:
     import numpy as np
 
-    from freemesh.io.domain_files import load_domain
-
-    domain = load_domain(args.domain, odd_boundary=args.odd_boundary)
-    _warn(domain.warnings)
     lengths = domain.segment_lengths()
-    print(f"domain '{domain.name}': ok")
     print(
         f"  outer ring: {len(domain.outer)} points; holes: {len(domain.holes)}"
         + (f" ({', '.join(str(len(h)) for h in domain.holes)} points)" if domain.holes else "")
@@ -171,7 +189,6 @@ def cmd_check(args: argparse.Namespace) -> int:
         f"  segment length: min {lengths.min():.4g}, median {float(np.median(lengths)):.4g}, "
         f"max {lengths.max():.4g}"
     )
-    return 0
 
 
 def cmd_mesh(args: argparse.Namespace) -> int:
