@@ -132,6 +132,7 @@ def test_two_geojson_regions_at_size_1(tmp_path, capsys):
     inp = (tmp_path / "m.inp").read_text()
     assert "*ELSET, ELSET=steel" in inp and "*ELSET, ELSET=rubber" in inp
     # `freemesh check` summarises the region set part by part.
+    capsys.readouterr()
     assert main(["check", str(src), "--size", "1"]) == 0
     out = capsys.readouterr().out
     assert out.startswith("regions of 'parts': ok, 2 region(s)") and "region 'rubber'" in out
