@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from freemesh.errors import MeshingError, one_line
+from freemesh.errors import MeshingError
 from freemesh.extraction.attempts import mesh_until_done
 from freemesh.extraction.mesher import MesherConfig
 from freemesh.extraction.policy import Policy
@@ -61,7 +61,7 @@ def mesh_geometry(
             return mesh
         note = (
             f"meshed with every boundary segment split into {2**k} (the boundary as given "
-            f"left no finished mesh: {one_line(MeshingError(reasons[0]))[:120]})"
+            f"left no finished mesh: {' '.join(reasons[0].split())[:120]})"
         )
         return mesh.with_meta(
             warnings=[*mesh.meta.get("warnings", []), note],
