@@ -117,9 +117,11 @@ def as_domain(geometry: Any, size: float | Sizing | None = None) -> Domain | Reg
 
 
 def _shapely_polygons(g: Any) -> list:
-    kind = type(g).__name__
-    if kind == "Polygon":
-        return [g]
-    if kind == "MultiPolygon":
-        return list(g.geoms)
-    raise DomainError(f"a region must be a shapely Polygon or MultiPolygon, not {kind}")
+    from freemesh.io.geometry_files import shapely_polygons
+
+    polygons = shapely_polygons(g)
+    if polygons is None:
+        raise DomainError(
+            f"a region must be a shapely Polygon or MultiPolygon, not {type(g).__name__}"
+        )
+    return polygons

@@ -50,21 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--model", type=Path, default=None, help="policy file (default: shipped)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument(
-        "--size",
-        type=float,
-        default=None,
-        help="discretise every boundary curve at about this size (needed for CAD files)",
-    )
-    p.add_argument(
-        "--size-min",
-        type=float,
-        default=None,
-        help="smallest segment on curved boundaries (default size/8)",
-    )
-    p.add_argument(
-        "--size-max", type=float, default=None, help="largest segment anywhere (default: the size)"
-    )
+    _size_arguments(p)
     p.add_argument("--odd-boundary", choices=["split", "error"], default="split")
     p.add_argument(
         "--no-cleanup",
@@ -80,9 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("check", help="validate a geometry file and summarise it")
     p.add_argument("domain", type=Path)
-    p.add_argument("--size", type=float, default=None, help="as for mesh")
-    p.add_argument("--size-min", type=float, default=None)
-    p.add_argument("--size-max", type=float, default=None)
+    _size_arguments(p)
     p.add_argument("--odd-boundary", choices=["split", "error"], default="split")
     p.set_defaults(run=cmd_check)
 
@@ -103,6 +87,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", type=Path, required=True)
     p.set_defaults(run=cmd_plot)
     return parser
+
+
+def _size_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--size",
+        type=float,
+        default=None,
+        help="discretise every boundary curve at about this size (needed for CAD files)",
+    )
+    p.add_argument(
+        "--size-min",
+        type=float,
+        default=None,
+        help="smallest segment on curved boundaries (default size/8)",
+    )
+    p.add_argument(
+        "--size-max", type=float, default=None, help="largest segment anywhere (default: the size)"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -74,9 +74,8 @@ def segment_counts(
 ) -> np.ndarray:
     """Segments per curve of the given lengths: ``round(length / size)``, at least ``minimum``
     (1 by default), the total made even by one more segment on the curve it suits best."""
-    lengths = np.asarray(lengths, dtype=np.float64)
-    low = np.ones(len(lengths), dtype=np.int64) if minimum is None else np.asarray(minimum)
-    return made_even(np.maximum(low, np.rint(lengths / size).astype(np.int64)), lengths, size)
+    counts = curve_counts(lengths, np.zeros(len(lengths)), Sizing(size), minimum)
+    return made_even(counts, np.asarray(lengths, dtype=np.float64), size)
 
 
 def made_even(counts: np.ndarray, lengths: np.ndarray, size: float | np.ndarray) -> np.ndarray:

@@ -155,23 +155,22 @@ def conforming_regions(
         counts = np.maximum(1, np.rint(lengths / size).astype(np.int64))
         cost = extra_segment_cost(lengths, counts, size)
     fixed = parity_increments(counts, owners, cost, len(parts))
-    if size is None and (fixed != counts).any():
-        odd = sorted(
-            {names[region_of[p]] for c in np.flatnonzero(fixed != counts) for p in owners[c]}
-        )
+    split = np.flatnonzero(fixed != counts)
+    if size is None and len(split):  # points as nodes: only a midpoint makes a part even
+        odd = sorted({names[region_of[p]] for c in split for p in owners[c]})
         if odd_boundary == "error":
             raise DomainError(
                 f"region(s) {', '.join(odd)} have an odd number of boundary edges, so no "
                 "all-quad mesh can keep them (use --odd-boundary split)"
             )
-        if odd_boundary == "split":
+        if odd_boundary == "keep":
+            fixed = counts
+        else:
             warnings.append(
-                f"split {int((fixed != counts).sum())} segment(s) at the midpoint to make the "
-                f"boundaries of {', '.join(odd)} even"
+                f"split {len(split)} segment(s) at the midpoint to make the boundaries of "
+                f"{', '.join(odd)} even"
             )
-            counts = fixed
-    else:
-        counts = fixed
+    counts = fixed
     sub = [a[c] + (np.arange(n)[:, None] / n) * (b[c] - a[c]) for c, n in enumerate(counts)]
     out = []
     for p, part in enumerate(parts):

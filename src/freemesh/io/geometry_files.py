@@ -151,20 +151,25 @@ def _shapely_regions(p: Path) -> list[tuple[str, list]]:
         raise DomainError(f"cannot read '{p}': {one_line(exc)}") from None
     regions: dict[str, list] = {}
     for label, g in named:
-        regions.setdefault(label, []).extend(_polygons(g, p))
+        polygons = shapely_polygons(g)
+        if polygons is None:
+            raise DomainError(f"'{p}' holds a {g.geom_type}, not a polygon")
+        regions.setdefault(label, []).extend(polygons)
     if not any(regions.values()):
         raise DomainError(f"'{p}' holds no polygon")
     return list(regions.items())
 
 
-def _polygons(g, p: Path) -> list:
+def shapely_polygons(g: Any) -> list | None:
+    """The polygons of a shapely Polygon or MultiPolygon (none for an empty one); None for any
+    other object."""
     from shapely.geometry import MultiPolygon, Polygon
 
     if isinstance(g, MultiPolygon):
         return list(g.geoms)
     if isinstance(g, Polygon):
         return [] if g.is_empty else [g]
-    raise DomainError(f"'{p}' holds a {g.geom_type}, not a polygon")
+    return None
 
 
 def shapely_geometry(
