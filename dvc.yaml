@@ -32,6 +32,7 @@ stages:
       - src/freemesh/geom/mesh.py
       - src/freemesh/geom/planar.py
       - src/freemesh/geom/quality.py
+      - src/freemesh/geom/ring_checks.py
       - src/freemesh/io/domain_files.py
       - src/freemesh/io/episodes.py
       - src/freemesh/io/files.py
@@ -69,6 +70,7 @@ stages:
       - src/freemesh/geom/domain.py
       - src/freemesh/geom/planar.py
       - src/freemesh/geom/quality.py
+      - src/freemesh/geom/ring_checks.py
       - src/freemesh/io/episodes.py
       - src/freemesh/io/files.py
       - src/freemesh/io/places.py
@@ -100,6 +102,7 @@ stages:
       - src/freemesh/geom/domain.py
       - src/freemesh/geom/planar.py
       - src/freemesh/geom/quality.py
+      - src/freemesh/geom/ring_checks.py
       - src/freemesh/io/files.py
       - src/freemesh/io/places.py
       - src/freemesh/io/policy_files.py
@@ -151,6 +154,7 @@ stages:
         - src/freemesh/geom/mesh.py
         - src/freemesh/geom/planar.py
         - src/freemesh/geom/quality.py
+        - src/freemesh/geom/ring_checks.py
         - src/freemesh/geom/sizefield.py
         - src/freemesh/io/domain_files.py
         - src/freemesh/io/files.py
@@ -214,6 +218,7 @@ stages:
       - src/freemesh/geom/mesh.py
       - src/freemesh/geom/planar.py
       - src/freemesh/geom/quality.py
+      - src/freemesh/geom/ring_checks.py
       - src/freemesh/geom/sizefield.py
       - src/freemesh/io/domain_files.py
       - src/freemesh/io/files.py
@@ -253,6 +258,7 @@ stages:
       - src/freemesh/geom/mesh.py
       - src/freemesh/geom/planar.py
       - src/freemesh/geom/quality.py
+      - src/freemesh/geom/ring_checks.py
       - src/freemesh/io/domain_files.py
       - src/freemesh/io/files.py
       - src/freemesh/io/gmsh_lock.py

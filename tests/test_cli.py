@@ -266,12 +266,13 @@ def test_a_bug_is_one_line_or_with_freemesh_debug_a_traceback(tmp_path, capsys, 
     _broken_quality(monkeypatch, ZeroDivisionError("oops\nsecond line"))
     code, _, err = run(["quality", str(path)], capsys)
     assert code == 1 and err.strip().splitlines() == [
-        "error: internal error: ZeroDivisionError: oops"
+        "error: internal error: ZeroDivisionError: oops second line"
     ]
     monkeypatch.setenv("FREEMESH_DEBUG", "1")
     code, _, err = run(["quality", str(path)], capsys)
     assert code == 1 and "Traceback (most recent call last)" in err
-    assert err.strip().splitlines()[-1] == "error: internal error: ZeroDivisionError: oops"
+    last = err.strip().splitlines()[-1]
+    assert last == "error: internal error: ZeroDivisionError: oops second line"
 
 
 def _rect(tmp_path) -> Path:

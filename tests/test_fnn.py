@@ -7,7 +7,8 @@ import pytest
 import torch
 from test_experience import grid_mesh
 
-from freemesh.extraction.policy import GeometricPolicy, MLPPolicy, PolicyError
+from freemesh.errors import PolicyError
+from freemesh.extraction.policy import GeometricPolicy, MLPPolicy
 from freemesh.extraction.rules import Rule
 from freemesh.extraction.state import STATE_COLUMNS
 from freemesh.learn.experience import ExtractionConfig, extract_samples
@@ -102,7 +103,7 @@ def test_policy_file_round_trip_and_errors(tmp_path, samples):
     with pytest.raises(PolicyError, match="does not exist"):
         MLPPolicy.load(tmp_path / "none.npz")
     (tmp_path / "bad.npz").write_text("not a policy")
-    with pytest.raises(PolicyError, match="not a FreeMesh policy"):
+    with pytest.raises(PolicyError, match="not a usable FreeMesh policy"):
         MLPPolicy.load(tmp_path / "bad.npz")
 
 

@@ -9,6 +9,8 @@ from pathlib import Path
 import meshio
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from freemesh.assess.plot import plot_mesh
 from freemesh.geom.mesh import Mesh
@@ -265,3 +267,93 @@ def test_plot_large_mesh_quickly(tmp_path: Path) -> None:
     plot_mesh(mesh, path, title="10,000 elements")
     assert time.perf_counter() - start < 10.0  # about 0.3 s here; generous for slow CI
     assert path.stat().st_size > 1000
+
+
+HOSTILE_NAMES = [
+    'a"\n$EndPhysicalNames\nevil',
+    "100% steel",
+    "back\\slash",
+    "tab\there",
+    "\x1b[2J",
+    "acier trempé",
+    "a b",
+    "a_b",
+    "R1a",
+    "1a",
+    "x" * 200,
+]
+
+
+def region_mesh(names: list[str]) -> Mesh:
+    """A strip of one quad per region, named by ``names``."""
+    k = len(names)
+    xs = np.arange(k + 1, dtype=np.float64)
+    nodes = np.concatenate([np.c_[xs, np.zeros(k + 1)], np.c_[xs, np.ones(k + 1)]])
+    quads = [[i, i + 1, k + 2 + i, k + 1 + i] for i in range(k)]
+    return Mesh(nodes, quads, [], {"regions": list(names)}, quad_region=np.arange(k))
+
+
+def test_msh_region_names_round_trip_and_inject_nothing(tmp_path: Path) -> None:
+    p = tmp_path / "r.msh"
+    write_mesh(region_mesh(HOSTILE_NAMES), p)
+    lines = p.read_text(encoding="utf-8").splitlines()
+    block = lines[lines.index("$PhysicalNames") : lines.index("$EndPhysicalNames") + 1]
+    assert len(block) == len(HOSTILE_NAMES) + 3  # header, count, one line a name, end
+    assert all(line.count('"') == 2 for line in block[2:-1])
+    assert read_mesh(p).meta["regions"] == HOSTILE_NAMES
+
+
+def test_inp_set_names_are_distinct_and_plain(tmp_path: Path) -> None:
+    from freemesh.io.mesh_files import inp_set_name
+
+    names = [inp_set_name(n) for n in HOSTILE_NAMES]
+    assert len(set(names)) == len(names)
+    assert all(n[0].isalpha() and n.isascii() and len(n) <= 80 for n in names)
+    assert all(c.isalnum() or c == "_" for n in names for c in n)
+    assert inp_set_name("steel") == "steel"
+    p = tmp_path / "r.inp"
+    write_mesh(region_mesh(HOSTILE_NAMES), p)
+    text = p.read_text()
+    assert all(f"*ELSET, ELSET={n}" in text or f"ELSET={n}" in text for n in names)
+
+
+@settings(max_examples=200)
+@given(st.text(min_size=1, max_size=30), st.text(min_size=1, max_size=30))
+def test_inp_set_names_never_collide(a: str, b: str) -> None:
+    from freemesh.io.mesh_files import inp_set_name, msh_name, msh_name_decoded
+
+    assert (inp_set_name(a) == inp_set_name(b)) == (a == b)
+    assert msh_name_decoded(msh_name(a)) == a
+
+
+def test_a_huge_node_index_is_a_format_error(tmp_path: Path) -> None:
+    p = tmp_path / "m.json"
+    big = 10**23
+    p.write_text(f'{{"nodes": [[0,0],[1,0],[1,1],[0,1]], "quads": [[0,1,2,{big}]]}}')
+    with pytest.raises(MeshFormatError, match="'quads' must be a list of rows of 4 integers"):
+        read_mesh(p)
+
+
+def test_an_interrupted_write_leaves_no_temporary_file(tmp_path: Path) -> None:
+    target = tmp_path / "m.vtu"
+
+    def interrupted(tmp: Path) -> None:
+        tmp.write_bytes(b"half")
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        files.atomic_write(target, interrupted)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_same_file_sees_links(tmp_path: Path) -> None:
+    a = tmp_path / "a.json"
+    a.write_text("{}")
+    (tmp_path / "link.json").symlink_to(a)
+    (tmp_path / "hard.json").hardlink_to(a)
+    assert files.same_file(tmp_path / "link.json", a)
+    assert files.same_file(tmp_path / "hard.json", a)
+    assert files.same_file(tmp_path / "sub" / ".." / "a.json", a)
+    assert not files.same_file(tmp_path / "b.json", a)
+    assert files.check_writable(tmp_path) is None
+    assert files.check_writable(tmp_path / "missing") is not None

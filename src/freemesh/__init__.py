@@ -5,10 +5,10 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from freemesh.errors import DomainError
+from freemesh.errors import DomainError, InputError, MeshingError, PolicyError
 
 __version__ = "0.1.0"
-__all__ = ["DomainError", "Mesh", "mesh"]
+__all__ = ["DomainError", "InputError", "Mesh", "MeshingError", "PolicyError", "mesh"]
 
 
 def __getattr__(name: str) -> Any:

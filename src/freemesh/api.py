@@ -6,8 +6,12 @@ itself.
 touch), a dict of them by region name (one conforming mesh of named regions, ``quad_region``
 saying which quad is where), a path to any geometry file (:mod:`freemesh.io.geometry_files`),
 or a list of rings, the outer first (each a sequence of ``(x, y)``, either orientation). Bad
-input raises :class:`freemesh.DomainError` (a ``ValueError``) with the one-line message the
-command line prints.
+input of any kind (geometry, size, policy file) raises a subclass of :class:`freemesh.InputError`
+(a ``ValueError``: :class:`~freemesh.DomainError`, :class:`~freemesh.PolicyError`, ...) with
+the one-line message the command line prints; a valid geometry that cannot be meshed raises
+:class:`freemesh.MeshingError` (a defect). A ``.geo`` file is a Gmsh script that can run
+commands: it is refused unless ``trust_script=True``, and then read in a child process with a
+time and memory limit.
 """
 
 from __future__ import annotations
@@ -61,18 +65,22 @@ def mesh(
     model: str | Path | None = None,
     size_min: float | None = None,
     size_max: float | None = None,
+    trust_script: bool = False,
 ) -> Mesh:
     """Mesh ``geometry`` with all quads (module docstring); ``size`` discretises its boundary at
     about that size first (needed for CAD files), ``size_min`` / ``size_max`` bound it on curved
     CAD and DXF boundaries (:class:`freemesh.geom.discretise.Sizing`), ``model`` names a
-    policy file (default: the shipped one)."""
+    policy file (default: the shipped one); ``trust_script`` lets a ``.geo`` script run (in a
+    child process with limits)."""
     from freemesh.extraction.mesher import MesherConfig
     from freemesh.extraction.policy import MLPPolicy, load_shipped_policy
     from freemesh.extraction.regions import mesh_geometry
 
     if size is None and (size_min is not None or size_max is not None):
         raise DomainError("size_min and size_max need a size")
-    domain = as_domain(geometry, size if size is None else Sizing(size, size_min, size_max))
+    domain = as_domain(
+        geometry, size if size is None else Sizing(size, size_min, size_max), trust_script
+    )
     policy = MLPPolicy.load(model) if model is not None else load_shipped_policy()
     out = mesh_geometry(domain, policy, MesherConfig(cleanup=cleanup), seed=seed)
     return Mesh(
@@ -84,7 +92,9 @@ def mesh(
     )
 
 
-def as_domain(geometry: Any, size: float | Sizing | None = None) -> Domain | RegionSet:
+def as_domain(
+    geometry: Any, size: float | Sizing | None = None, trust_script: bool = False
+) -> Domain | RegionSet:
     """The :class:`Domain` (or :class:`RegionSet`, for several polygons) of any geometry the
     API takes."""
     from freemesh.io.geometry_files import (
@@ -95,9 +105,8 @@ def as_domain(geometry: Any, size: float | Sizing | None = None) -> Domain | Reg
     )
 
     if isinstance(geometry, str | Path):
-        return load_geometry(geometry, size)
-    sizing = checked_sizing(size)
-    h = None if sizing is None else sizing.straight
+        return load_geometry(geometry, size, trust_script=trust_script)
+    h = checked_sizing(size)
     if isinstance(geometry, dict) and geometry:
         regions = [(str(k), _shapely_polygons(g)) for k, g in geometry.items()]
         return shapely_geometry(regions, "regions", h, "split")
@@ -107,7 +116,7 @@ def as_domain(geometry: Any, size: float | Sizing | None = None) -> Domain | Reg
     if isinstance(geometry, list | tuple) and geometry:
         try:
             rings = [[[float(x), float(y)] for x, y in ring] for ring in geometry]
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise DomainError("geometry must be a list of rings of (x, y) points") from None
         return polygon_domain({"name": "rings", "outer": rings[0], "holes": rings[1:]}, "rings", h)
     raise DomainError(

@@ -5,6 +5,8 @@ Each input is meshed as ``freemesh mesh IN -o DIR/STEM.FORMAT`` would mesh it; o
 gets its own ``error:`` line (and no output file) and the others go on. With ``jobs`` above one
 the inputs are meshed in separate processes. A progress bar (tqdm, on standard error) runs when
 standard error is a terminal and not ``quiet``; one line per input is printed as it finishes.
+Interrupted (Ctrl-C, SIGTERM), the worker processes are stopped too, each removing the
+temporary file of the output it was writing.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-from freemesh.errors import FreeMeshError, MeshingError, one_line
+from freemesh.errors import FreeMeshError, MeshingError, one_line, printable
 from freemesh.geom.discretise import Sizing
 
 
@@ -29,6 +31,7 @@ class Job:
     seed: int
     cleanup: bool
     odd_boundary: str
+    trust_script: bool = False
 
 
 def mesh_one(job: Job) -> tuple[bool, str]:
@@ -42,19 +45,24 @@ def mesh_one(job: Job) -> tuple[bool, str]:
     from freemesh.io.mesh_files import write_mesh
 
     t0 = time.perf_counter()
+    source = printable(str(job.source))
     try:
         policy = MLPPolicy.load(job.model) if job.model else load_shipped_policy()
-        domain = load_geometry(job.source, job.size, odd_boundary=job.odd_boundary)
+        domain = load_geometry(
+            job.source, job.size, odd_boundary=job.odd_boundary, trust_script=job.trust_script
+        )
         mesh = mesh_geometry(domain, policy, MesherConfig(cleanup=job.cleanup), seed=job.seed)
         write_mesh(mesh, job.target)
     except FreeMeshError as exc:
         prefix = "meshing failed: " if isinstance(exc, MeshingError) else ""
-        return False, f"error: {job.source}: {prefix}{one_line(exc)}"
+        return False, f"error: {source}: {prefix}{one_line(exc)}"
+    except MemoryError:
+        return False, f"error: {source}: out of memory"
     except Exception as exc:  # one bad input must not stop the others
-        return False, f"error: {job.source}: internal error: {type(exc).__name__}: {one_line(exc)}"
+        return False, f"error: {source}: internal error: {type(exc).__name__}: {one_line(exc)}"
     warn = "".join(f" (warning: {one_line(w)})" for w in domain.warnings)
     return True, (
-        f"ok: {job.source} -> {job.target}: {len(mesh.quads)} quads, "
+        f"ok: {source} -> {printable(str(job.target))}: {len(mesh.quads)} quads, "
         f"{time.perf_counter() - t0:.2f} s{warn}"
     )
 
@@ -74,12 +82,33 @@ def run(jobs: list[Job], workers: int = 1, quiet: bool = False) -> int:
         bar.write(line, file=sys.stdout if ok else sys.stderr)
         bar.update(1)
 
-    if workers > 1 and len(jobs) > 1:
-        with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
-            for result in pool.map(mesh_one, jobs):
-                report(result)
-    else:
-        for job in jobs:
-            report(mesh_one(job))
-    bar.close()
+    try:
+        if workers > 1 and len(jobs) > 1:
+            pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs)))
+            try:
+                for result in pool.map(mesh_one, jobs):
+                    report(result)
+            except BaseException:
+                _stop(pool)
+                raise
+            pool.shutdown()
+        else:
+            for job in jobs:
+                report(mesh_one(job))
+    finally:
+        bar.close()
     return 1 if failed else 0
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Stop the workers of an interrupted batch: SIGTERM unwinds each (the command line's
+    handler, inherited), so the output it was writing leaves no temporary file."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        if proc.is_alive():
+            proc.terminate()
+    for proc in processes:
+        proc.join(timeout=5)
+        if proc.is_alive():
+            proc.kill()

@@ -5,24 +5,45 @@ starting ``error:``, and no output file is created or overwritten (outputs are w
 temporary file and renamed into place, and the output path is checked before any work). Valid
 input that cannot be processed ends with status 1 and one ``error:`` line (the error families
 of :mod:`freemesh.errors`); so does a bug, whose traceback ``FREEMESH_DEBUG=1`` shows.
-Warnings go to standard error, one line each, starting ``warning:``.
+Warnings go to standard error, one line each, starting ``warning:``; they are printed only
+once the input is accepted. Python's own warnings (numpy's overflow notes and the like) are not
+printed unless ``FREEMESH_DEBUG=1``. Text from files is printed with control characters escaped
+(:func:`freemesh.errors.printable`). An output never replaces an input (:func:`check_output_path`);
+SIGTERM, like Ctrl-C, unwinds the process so that no temporary file is left; a closed standard
+output (``freemesh quality m.json | head -1``) ends the command quietly with status 141.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
+import signal
 import sys
+import warnings
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import NoReturn
 
 from freemesh import __version__
-from freemesh.errors import FreeMeshError, InputError, MeshingError, exit_status
+from freemesh.errors import FreeMeshError, InputError, MeshingError, exit_status, printable
+
+#: Exit status of a command whose standard output was closed (128 + SIGPIPE, as a shell has it).
+EXIT_BROKEN_PIPE = 141
 
 
 class UsageError(InputError):
     """Bad input on the command line; reported as one ``error:`` line, exit status 2."""
+
+
+class Terminated(BaseException):
+    """SIGTERM (or SIGHUP), raised where the process is so that ``finally`` blocks run: the
+    temporary file of an output being written is removed (:mod:`freemesh.io.files`)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
 
 
 class _Parser(argparse.ArgumentParser):
@@ -51,6 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", type=Path, default=None, help="policy file (default: shipped)")
     p.add_argument("--seed", type=int, default=0)
     _size_arguments(p)
+    _trust_argument(p)
     p.add_argument("--odd-boundary", choices=["split", "error"], default="split")
     p.add_argument(
         "--no-cleanup",
@@ -67,12 +89,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("check", help="validate a geometry file and summarise it")
     p.add_argument("domain", type=Path)
     _size_arguments(p)
+    _trust_argument(p)
     p.add_argument("--odd-boundary", choices=["split", "error"], default="split")
     p.set_defaults(run=cmd_check)
 
-    p = sub.add_parser("baseline", help="mesh a domain with Gmsh (Blossom or DelQuad)")
+    p = sub.add_parser("baseline", help="mesh a domain with Gmsh (Blossom, DelQuad, full-quad)")
     p.add_argument("domain", type=Path)
-    p.add_argument("--method", choices=["blossom", "delquad"], required=True)
+    p.add_argument("--method", choices=["blossom", "delquad", "fullquad"], required=True)
     p.add_argument("-o", "--output", type=Path, required=True)
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(run=cmd_baseline)
@@ -107,22 +130,80 @@ def _size_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _trust_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--trust-script",
+        action="store_true",
+        help="read a .geo file (a Gmsh script, which can run commands and write files) in a "
+        "child process with a time and memory limit; refused without this flag",
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
+    with _library_warnings_hidden(), _termination_unwinds():
+        try:
+            args = build_parser().parse_args(argv)
+            return int(args.run(args) or 0)
+        except BrokenPipeError:
+            return _stdout_closed()
+        except KeyboardInterrupt:
+            _error("interrupted")
+            return 130
+        except Terminated as exc:
+            _error(f"terminated by signal {exc.signum}")
+            return 128 + exc.signum
+        except FreeMeshError as exc:
+            _traceback_if_debugging()
+            prefix = "meshing failed: " if isinstance(exc, MeshingError) else ""
+            _error(prefix + str(exc))
+            return exit_status(exc)
+        except MemoryError:
+            _traceback_if_debugging()
+            _error("out of memory: the input asks for more than this machine has")
+            return exit_status(MemoryError())
+        except Exception as exc:
+            _traceback_if_debugging()
+            _error(f"internal error: {type(exc).__name__}: {exc}")
+            return exit_status(exc)
+
+
+@contextlib.contextmanager
+def _library_warnings_hidden() -> Iterator[None]:
+    """Python warnings from the libraries (numpy's overflow notes, meshio's, ...) are not
+    FreeMesh's one-line warnings: hidden unless debugging."""
+    with warnings.catch_warnings():
+        if os.environ.get("FREEMESH_DEBUG") != "1":
+            warnings.simplefilter("ignore")
+        yield
+
+
+@contextlib.contextmanager
+def _termination_unwinds() -> Iterator[None]:
+    """SIGTERM and SIGHUP raise :class:`Terminated` while a command runs (main thread only)."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def unwind(signum: int, frame: object) -> None:
+        raise Terminated(signum)
+
+    before = {s: signal.signal(s, unwind) for s in (signal.SIGTERM, signal.SIGHUP)}
     try:
-        args = build_parser().parse_args(argv)
-        return int(args.run(args) or 0)
-    except KeyboardInterrupt:
-        print("error: interrupted", file=sys.stderr)
-        return 130
-    except FreeMeshError as exc:
-        _traceback_if_debugging()
-        prefix = "meshing failed: " if isinstance(exc, MeshingError) else ""
-        _error(prefix + str(exc))
-        return exit_status(exc)
-    except Exception as exc:
-        _traceback_if_debugging()
-        _error(f"internal error: {type(exc).__name__}: {exc}".splitlines()[0])
-        return exit_status(exc)
+        yield
+    finally:
+        for s, handler in before.items():
+            signal.signal(s, handler)
+
+
+def _stdout_closed() -> int:
+    """Standard output went away (a pipe whose reader stopped): end quietly. Python would
+    otherwise report the failed flush of its buffer at exit."""
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    return EXIT_BROKEN_PIPE
 
 
 def _traceback_if_debugging() -> None:
@@ -133,47 +214,66 @@ def _traceback_if_debugging() -> None:
 
 
 def _error(message: str) -> None:
-    print(f"error: {' '.join(message.split())}", file=sys.stderr)
+    with contextlib.suppress(OSError, ValueError):
+        print(f"error: {printable(' '.join(message.split()))}", file=sys.stderr)
 
 
-def _warn(warnings) -> None:
-    for w in warnings:
-        print(f"warning: {w}", file=sys.stderr)
+def _warn(messages: Iterable[str]) -> None:
+    for w in messages:
+        print(f"warning: {printable(' '.join(str(w).split()))}", file=sys.stderr)
 
 
-def check_output_path(path: Path, allowed: tuple[str, ...]) -> None:
-    """Refuse an output path before doing any work: wrong extension or no such directory."""
+def check_output_path(
+    path: Path, allowed: tuple[str, ...], inputs: Iterable[Path | None] = ()
+) -> None:
+    """Refuse an output path before doing any work: a wrong extension, a missing or unwritable
+    directory, a directory in its place, or one of ``inputs`` (the same file, also through a
+    symbolic or hard link: an output never replaces an input)."""
+    from freemesh.io.files import check_writable, same_file
+
+    shown = printable(str(path))
     ext = path.suffix.lower()
     if ext not in allowed:
         raise UsageError(
-            f"cannot write '{path}': unknown format '{ext or '(none)'}' "
+            f"cannot write '{shown}': unknown format '{printable(ext) or '(none)'}' "
             f"(use one of {', '.join(allowed)})"
         )
+    for source in inputs:
+        if source is not None and same_file(path, source):
+            raise UsageError(
+                f"cannot write '{shown}': it is the input '{printable(str(source))}' "
+                "(an output never replaces an input)"
+            )
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
-        raise UsageError(f"cannot write '{path}': directory '{parent}' does not exist")
+        folder = printable(str(parent))
+        raise UsageError(f"cannot write '{shown}': directory '{folder}' does not exist")
     if path.is_dir():
-        raise UsageError(f"cannot write '{path}': it is a directory")
-    if not os.access(parent, os.W_OK):
-        raise UsageError(f"cannot write '{path}': directory '{parent}' is not writable")
+        raise UsageError(f"cannot write '{shown}': it is a directory")
+    why = check_writable(parent)
+    if why:
+        raise UsageError(f"cannot write '{shown}': directory '{printable(str(parent))}' {why}")
 
 
 def cmd_check(args: argparse.Namespace) -> int:
     from freemesh.geom.regions import RegionSet
     from freemesh.io.geometry_files import load_geometry
 
-    geometry = load_geometry(args.domain, sizing(args), odd_boundary=args.odd_boundary)
+    geometry = load_geometry(
+        args.domain, sizing(args), odd_boundary=args.odd_boundary, trust_script=args.trust_script
+    )
     _warn(geometry.warnings)
     if isinstance(geometry, RegionSet):
         print(
-            f"regions of '{geometry.name}': ok, {len(geometry.names)} region(s) in "
+            f"regions of '{printable(geometry.name)}': ok, {len(geometry.names)} region(s) in "
             f"{len(geometry.parts)} part(s)"
         )
         for k, part in enumerate(geometry.parts):
-            print(f"part {k + 1}, region '{geometry.names[geometry.part_region[k]]}':")
+            region = printable(geometry.names[geometry.part_region[k]])
+            print(f"part {k + 1}, region '{region}':")
             _summary(part)
         return 0
-    print(f"domain '{geometry.name}': ok")
+    print(f"domain '{printable(geometry.name)}': ok")
     _summary(geometry)
     return 0
 
@@ -203,9 +303,12 @@ def cmd_mesh(args: argparse.Namespace) -> int:
     if len(args.domain) > 1:
         return _mesh_batch(args)
     (source,) = args.domain
-    check_output_path(args.output, SUPPORTED_EXTENSIONS)
+    check_output_path(args.output, SUPPORTED_EXTENSIONS, inputs=(source, args.model))
+    size = sizing(args)
     policy = MLPPolicy.load(args.model) if args.model else load_shipped_policy()
-    domain = load_geometry(source, sizing(args), odd_boundary=args.odd_boundary)
+    domain = load_geometry(
+        source, size, odd_boundary=args.odd_boundary, trust_script=args.trust_script
+    )
     _warn(domain.warnings)
     mesh = mesh_geometry(domain, policy, MesherConfig(cleanup=args.cleanup), seed=args.seed)
     write_mesh(mesh, args.output)
@@ -224,32 +327,57 @@ def sizing(args: argparse.Namespace):
 
 
 def _mesh_batch(args: argparse.Namespace) -> int:
+    """Several inputs into the directory ``-o``: every target checked (not an input, a writable
+    directory, no two inputs writing one file) and the policy read before any input is meshed."""
+    from collections import Counter
+
     from freemesh import batch
+    from freemesh.extraction.policy import MLPPolicy
+    from freemesh.io.files import check_writable, same_file
 
     out = args.output
+    shown = printable(str(out))
     if out.exists() and not out.is_dir():
-        raise UsageError(f"cannot write into '{out}': several inputs need -o to name a directory")
+        raise UsageError(f"cannot write into '{shown}': several inputs need -o to name a directory")
     if args.jobs < 1:
         raise UsageError(f"--jobs must be at least 1, not {args.jobs}")
-    stems = [p.stem for p in args.domain]
-    twice = sorted({s for s in stems if stems.count(s) > 1})
+    counts = Counter(p.stem for p in args.domain)
+    twice = sorted(stem for stem, n in counts.items() if n > 1)
     if twice:
-        raise UsageError(f"two inputs would both write '{twice[0]}.{args.format}'")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UsageError(f"cannot create directory '{out}': {exc.strerror}") from None
+        raise UsageError(f"two inputs would both write '{printable(twice[0])}.{args.format}'")
+    size = sizing(args)
+    targets = [out / f"{p.stem}.{args.format}" for p in args.domain]
+    inputs = [*args.domain, *([args.model] if args.model else [])]
+    for target in targets:
+        hit = next((p for p in inputs if same_file(target, p)), None)
+        if hit is not None:
+            raise UsageError(
+                f"cannot write '{printable(str(target))}': it is the input "
+                f"'{printable(str(hit))}' (an output never replaces an input)"
+            )
+    if args.model:
+        MLPPolicy.load(args.model)  # a damaged policy is bad input, not a failure per domain
+    if out.is_dir():
+        why = check_writable(out)
+        if why:
+            raise UsageError(f"cannot write into '{shown}': the directory {why}")
+    else:
+        try:
+            out.mkdir(parents=True)
+        except OSError as exc:
+            raise UsageError(f"cannot create directory '{shown}': {exc.strerror}") from None
     jobs = [
         batch.Job(
             p,
-            out / f"{p.stem}.{args.format}",
-            sizing(args),
+            target,
+            size,
             args.model,
             args.seed,
             args.cleanup,
             args.odd_boundary,
+            args.trust_script,
         )
-        for p in args.domain
+        for p, target in zip(args.domain, targets, strict=True)
     ]
     return batch.run(jobs, args.jobs, args.quiet)
 
@@ -258,7 +386,7 @@ def cmd_baseline(args: argparse.Namespace) -> int:
     from freemesh.assess.baselines import gmsh_quad_mesh, load_as_given
     from freemesh.io.mesh_files import SUPPORTED_EXTENSIONS, write_mesh
 
-    check_output_path(args.output, SUPPORTED_EXTENSIONS)
+    check_output_path(args.output, SUPPORTED_EXTENSIONS, inputs=(args.domain,))
     domain = load_as_given(args.domain)
     _warn(domain.warnings)
     mesh = gmsh_quad_mesh(domain, args.method, seed=args.seed)
@@ -272,7 +400,7 @@ def cmd_quality(args: argparse.Namespace) -> int:
 
     quality = mesh_quality(read_mesh(args.mesh))
     if args.json:
-        print(json.dumps(quality))
+        print(json.dumps(quality, allow_nan=False))
         return 0
     width = max(len(k) for k in quality)
     for key, value in quality.items():
@@ -298,7 +426,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from freemesh.assess.plot import plot_mesh
     from freemesh.io.mesh_files import read_mesh
 
-    check_output_path(args.output, (".png",))
+    check_output_path(args.output, (".png",), inputs=(args.mesh,))
     plot_mesh(read_mesh(args.mesh), args.output)
     return 0
 

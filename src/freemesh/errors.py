@@ -8,7 +8,8 @@
 
 Every message is one line naming the problem and where. Anything else is a bug: the command
 line reports it as an internal error in one line, or with its traceback when the environment
-variable ``FREEMESH_DEBUG`` is ``1``.
+variable ``FREEMESH_DEBUG`` is ``1``. Text that came from a file (a name, a path) is shown
+through :func:`printable`, so a terminal control code in it is escaped, not obeyed.
 """
 
 from __future__ import annotations
@@ -68,8 +69,22 @@ def exit_status(exc: BaseException) -> int:
     return EXIT_BAD_INPUT if isinstance(exc, InputError) else EXIT_FAILED
 
 
+def printable(text: str) -> str:
+    """``text`` with every control character (C0, DEL, C1, and the Unicode line and paragraph
+    separators) written as a Python escape (``\\x1b``, ``\\n``): safe to print on a terminal
+    and always one line."""
+    return "".join(_escaped(c) for c in text)
+
+
+def _escaped(c: str) -> str:
+    o = ord(c)
+    if o < 0x20 or 0x7F <= o < 0xA0 or o in (0x2028, 0x2029):
+        return c.encode("unicode_escape").decode("ascii")
+    return c
+
+
 def one_line(exc: BaseException, empty: str = "") -> str:
     """A library's exception as one short line (its text folded, at most 200 characters);
     ``empty`` (or the exception's type) when it says nothing."""
-    text = " ".join(str(exc).split()) or empty or type(exc).__name__
+    text = printable(" ".join(str(exc).split())) or empty or type(exc).__name__
     return text if len(text) <= 200 else text[:197] + "..."

@@ -162,14 +162,23 @@ def singularity(mesh: Mesh) -> int:
 def mesh_quality(mesh: Mesh) -> dict[str, Any]:
     """The ``freemesh quality --json`` object (CONTRACTS.md), keys in the contract's order.
 
-    Means are over quads only; with no quads every mean (and ``min_scaled_jacobian``) is ``None``.
-    Values are plain Python ``int``/``float`` so the dict serialises with :mod:`json` as is.
+    Means are over quads only; with no quads every mean (and ``min_scaled_jacobian``) is ``None``,
+    and so is a value that does not exist for the mesh's degenerate quads (NaN). Values are plain
+    Python ``int``/``float`` (never NaN) so the dict serialises as strict JSON.
     """
+    with np.errstate(all="ignore"):  # degenerate quads: their NaN is reported as None
+        return _mesh_quality(mesh)
+
+
+def _mesh_quality(mesh: Mesh) -> dict[str, Any]:
     pts = mesh.quad_points()
     n_quads = len(pts)
 
+    def finite(value: float) -> float | None:
+        return value if np.isfinite(value) else None
+
     def mean(values: np.ndarray) -> float | None:
-        return float(np.mean(values)) if n_quads else None
+        return finite(float(np.mean(values))) if n_quads else None
 
     # Every per-quad function accepts an empty (0, 4, 2) batch, so no special case is needed.
     sj = scaled_jacobian(pts)
@@ -184,5 +193,5 @@ def mesh_quality(mesh: Mesh) -> dict[str, Any]:
         "stretch": mean(stretch(pts)),
         "taper": mean(taper(pts)),
         "non_convex_quads": int(np.count_nonzero(non_convex(pts))),
-        "min_scaled_jacobian": float(np.min(sj)) if n_quads else None,
+        "min_scaled_jacobian": finite(float(np.min(sj))) if n_quads else None,
     }

@@ -29,7 +29,6 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from freemesh.errors import PolicyError
 from freemesh.extraction.kernels import mlp_forward
 from freemesh.extraction.rules import Rule
 from freemesh.io.policy_files import read_policy_file, write_policy_file
@@ -121,10 +120,10 @@ class MLPPolicy:
 
     @classmethod
     def load(cls, path: str | Path) -> MLPPolicy:
-        f = read_policy_file(path)
+        """A policy file checked whole (:func:`freemesh.io.policy_files.read_policy_file`):
+        :class:`~freemesh.errors.PolicyError` for any damage."""
+        f = read_policy_file(path, heads=HEADS, max_rules=len(Rule), n_outputs=n_outputs)
         header = f["header"]
-        if header["head"] not in HEADS:
-            raise PolicyError(f"'{path}' has an unknown output head {header['head']!r}")
         return cls(
             f["weights"],
             f["biases"],

@@ -14,10 +14,11 @@ import time
 
 import numpy as np
 
-from freemesh.errors import MeshingError
+from freemesh.errors import MeshingError, printable
 from freemesh.extraction.attempts import mesh_until_done
 from freemesh.extraction.mesher import MesherConfig
 from freemesh.extraction.policy import Policy
+from freemesh.geom.discretise import check_spacing
 from freemesh.geom.domain import Domain
 from freemesh.geom.mesh import Mesh, mesh_edges
 from freemesh.geom.regions import RegionSet, halved
@@ -37,9 +38,16 @@ def mesh_geometry(
     When no rung of the ladder finishes, the boundary is too coarse for the policy where it
     is narrow (a target size larger than a wedge or a neck is wide): every boundary segment is
     halved (:func:`freemesh.geom.regions.halved`, all points kept) and meshing tried again, up
-    to :data:`HALVINGS` times, with a warning in ``meta``.
+    to :data:`HALVINGS` times, with a warning in ``meta``. A boundary whose own spacing implies
+    more than 10^6 elements is refused first (:func:`freemesh.geom.discretise.check_spacing`).
     """
     t0 = time.perf_counter()
+    parts = geometry.parts if isinstance(geometry, RegionSet) else (geometry,)
+    check_spacing(
+        f"'{printable(geometry.name)}'",
+        geometry.area,
+        np.concatenate([p.segment_lengths() for p in parts]),
+    )
     reasons = []
     for k in range(HALVINGS + 1):
         try:

@@ -5,17 +5,30 @@ kept). Every edge from one corner to the next is split evenly into ``round(lengt
 segments (at least one), and since an all-quad mesh needs an even number of boundary edges in
 all, when the total is odd one curve gets one segment more: the one whose segments then stay
 closest to ``size`` (by the ratio of lengths), so no segment is ever split alone.
+
+Bounds before work (CONTRACTS.md): every reader estimates the mesh from its geometry's area, its
+curves' lengths and curvatures at the size (:func:`estimated_elements`) and refuses a size that
+implies more than :data:`MAX_ELEMENTS` elements or :data:`MAX_BOUNDARY_SEGMENTS` boundary
+segments (:func:`check_estimate`) before it cuts any curve into segments.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-#: More boundary elements than this from a target size is refused (CONTRACTS.md: ``--size``
-#: implying more than 10^6 elements).
+from freemesh.errors import DomainError
+
+#: More elements than this from a target size is refused (CONTRACTS.md: ``--size`` implying
+#: more than 10^6 elements).
 MAX_ELEMENTS = 1_000_000
+
+#: More boundary segments than this from a target size is refused, whatever the area: loading
+#: and validating a boundary of this many points takes about 25 s here, and a thin strip has
+#: few elements but one boundary segment per ``size`` of its length.
+MAX_BOUNDARY_SEGMENTS = 500_000
 
 
 #: A curve gets at least this many segments per full turn of its tangent (each chord then
@@ -50,13 +63,112 @@ class Sizing:
     def local(self, curvature: np.ndarray) -> np.ndarray:
         """Segment lengths on curves of the given (largest) curvatures."""
         k = np.abs(np.asarray(curvature, dtype=np.float64))
-        with np.errstate(divide="ignore"):
+        with np.errstate(divide="ignore", over="ignore"):  # k = 0 or subnormal: no bound
             turn = np.where(k > 0, 2.0 * np.pi / (SEGMENTS_PER_TURN * k), np.inf)
         return np.clip(np.minimum(self.size, turn), min(self.low, self.high), self.high)
 
 
 def as_sizing(size: float | Sizing) -> Sizing:
+    """``size`` as a :class:`Sizing` (a plain number: no bounds)."""
     return size if isinstance(size, Sizing) else Sizing(float(size))
+
+
+def estimated_segments(
+    lengths: np.ndarray,
+    sizing: Sizing,
+    curvature: np.ndarray | None = None,
+    minimum: np.ndarray | None = None,
+) -> float:
+    """About how many boundary segments :func:`curve_counts` will give curves of these lengths
+    and (largest) curvatures: ``L / h`` at each curve's local size, at least ``minimum``
+    (1 by default), summed as a float, so that no size, however small, overflows it."""
+    lengths = np.asarray(lengths, dtype=np.float64)
+    k = np.zeros(len(lengths)) if curvature is None else np.asarray(curvature, dtype=np.float64)
+    low = np.ones(len(lengths)) if minimum is None else np.asarray(minimum, dtype=np.float64)
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        return float(np.maximum(low, lengths / sizing.local(k)).sum())
+
+
+def estimated_elements(
+    area: float,
+    lengths: np.ndarray,
+    sizing: Sizing,
+    curvature: np.ndarray | None = None,
+    minimum: np.ndarray | None = None,
+) -> float:
+    """About how many quads a domain of ``area`` bounded by curves of these ``lengths`` and
+    (largest) ``curvature`` gets at ``sizing``: ``area / h^2`` at the straight size ``h`` (the
+    interior), plus one per boundary segment (:func:`estimated_segments`), since elements shrink
+    to the boundary's spacing next to a finely cut curve and a strip thinner than ``h`` is one
+    row of elements along its boundary. A float: ``inf`` (not an error) when it overflows."""
+    h = sizing.straight
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        interior = float(np.float64(area) / np.float64(h) / np.float64(h))
+    return interior + estimated_segments(lengths, sizing, curvature, minimum)
+
+
+def check_estimate(
+    what: str,
+    area: float,
+    lengths: np.ndarray,
+    sizing: Sizing,
+    curvature: np.ndarray | None = None,
+    minimum: np.ndarray | None = None,
+) -> None:
+    """Refuse, in one line naming ``what`` (e.g. ``"'part.dxf'"``) and the estimate, a sizing that
+    implies more than :data:`MAX_ELEMENTS` elements or :data:`MAX_BOUNDARY_SEGMENTS` boundary
+    segments (:func:`estimated_elements`); a geometry whose area or lengths are not finite
+    numbers is refused too, as nothing can be estimated from it."""
+    lengths = np.asarray(lengths, dtype=np.float64)
+    if not math.isfinite(area) or not np.isfinite(lengths).all():
+        raise DomainError(f"{what} has no finite area and boundary length (coordinates too large?)")
+    flag = _flag(sizing)
+    segments = estimated_segments(lengths, sizing, curvature, minimum)
+    elements = estimated_elements(area, lengths, sizing, curvature, minimum)
+    if not elements <= MAX_ELEMENTS:
+        raise DomainError(
+            f"{flag} asks for {_about(elements)} elements on {what} (area {area:.4g}, "
+            f"boundary length {lengths.sum():.4g}); more than {MAX_ELEMENTS:,} is refused"
+        )
+    if not segments <= MAX_BOUNDARY_SEGMENTS:
+        raise DomainError(
+            f"{flag} asks for {_about(segments)} boundary segments on {what} (boundary "
+            f"length {lengths.sum():.4g}); more than {MAX_BOUNDARY_SEGMENTS:,} is refused"
+        )
+
+
+def check_spacing(what: str, area: float, lengths: np.ndarray) -> None:
+    """Refuse to mesh a boundary whose own spacing implies more than :data:`MAX_ELEMENTS`
+    elements: ``area / h^2`` at its median segment length ``h``, plus one per segment (the
+    estimate of :func:`estimated_elements` when the points given are the nodes). A dense
+    outline (a scanned contour, a GIS coastline) is valid, but meshing it point for point would
+    never end: the message asks for a size."""
+    lengths = np.asarray(lengths, dtype=np.float64)
+    h = float(np.median(lengths)) if len(lengths) else 0.0
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        elements = float(np.float64(area) / np.float64(h) / np.float64(h)) + len(lengths)
+    if not elements <= MAX_ELEMENTS:
+        raise DomainError(
+            f"the boundary of {what} keeps its {len(lengths):,} points as nodes, a median "
+            f"segment of {h:.4g}, which asks for {_about(elements)} elements (area "
+            f"{area:.4g}); more than {MAX_ELEMENTS:,} is refused: give an element size with "
+            "--size"
+        )
+
+
+def _flag(sizing: Sizing) -> str:
+    """The options as the command line spells them: ``--size H``, ``--size-max`` when it is
+    below (it is then the straight size), ``--size-min`` when given."""
+    text = f"--size {sizing.size:g}"
+    if sizing.high < sizing.size:
+        text += f" --size-max {sizing.high:g}"
+    if sizing.size_min is not None:
+        text += f" --size-min {sizing.size_min:g}"
+    return text
+
+
+def _about(x: float) -> str:
+    return f"about {x:.3g}" if math.isfinite(x) else "more than 1e+308"
 
 
 def curve_counts(
@@ -91,8 +203,10 @@ def extra_segment_cost(
     lengths: np.ndarray, counts: np.ndarray, size: float | np.ndarray
 ) -> np.ndarray:
     """How far from ``size`` each curve's segments would be with one segment more,
-    ``|log(L / (n + 1) / size)|``: the curve to lengthen by one is the cheapest."""
-    return np.abs(np.log(np.asarray(lengths, dtype=np.float64) / (counts + 1) / size))
+    ``|log(L / (n + 1) / size)|``: the curve to lengthen by one is the cheapest (a curve of
+    length 0 costs ``inf``: never chosen)."""
+    with np.errstate(divide="ignore"):
+        return np.abs(np.log(np.asarray(lengths, dtype=np.float64) / (counts + 1) / size))
 
 
 def discretise_polygon(rings: list[np.ndarray], size: float) -> list[np.ndarray]:
@@ -113,8 +227,3 @@ def discretise_polygon(rings: list[np.ndarray], size: float) -> list[np.ndarray]
         at += len(ring)
         out.append(np.concatenate(pts))
     return out
-
-
-def expected_elements(area: float, size: float) -> float:
-    """About how many quads of side ``size`` fill ``area``."""
-    return area / (size * size)

@@ -29,7 +29,7 @@ import numpy as np
 
 from freemesh.errors import DomainError
 from freemesh.geom.discretise import extra_segment_cost
-from freemesh.geom.domain import Domain, OddBoundary, parse_domain
+from freemesh.geom.domain import MAX_BOUNDARY_POINTS, Domain, OddBoundary, parse_domain
 
 #: Points of different rings closer than this fraction of the bounding-box diagonal are one.
 SNAP_TOLERANCE = 1e-7
@@ -137,6 +137,12 @@ def conforming_regions(
     ]
     if not polygons:
         raise DomainError(f"'{name}' holds no polygon")
+    total = sum(len(r) for _, rings in polygons for r in rings)
+    if total > MAX_BOUNDARY_POINTS:
+        raise DomainError(
+            f"'{name}' has {total:,} boundary points in all; more than "
+            f"{MAX_BOUNDARY_POINTS:,} is refused"
+        )
     # Each polygon validated alone first (orientation, self-intersection, holes), unsplit.
     parts = [_part(names[k], rings, odd_boundary="keep", min_points=3) for k, rings in polygons]
     region_of = [k for k, _ in polygons]
@@ -272,7 +278,15 @@ def _snap(points: np.ndarray, tol: float) -> np.ndarray:
 
 def _insert_on_edges(ring: np.ndarray, points: np.ndarray, tol: float) -> np.ndarray:
     """``ring`` (point indices) with every point lying strictly inside one of its edges
-    inserted there, in order along the edge."""
+    inserted there, in order along the edge.
+
+    "On the edge": within ``tol`` of its line and farther than ``tol`` from both its ends.
+    The pairs to test come from an STRtree of the points queried with the edges (a distance
+    a little over ``tol``, so that none is missed for rounding), so the cost is n log n for
+    rings that share long borders; each pair is then decided by the formula above.
+    """
+    import shapely
+
     a = points[ring]
     b = points[np.roll(ring, -1)]
     lo = np.minimum(a, b).min(axis=0) - tol
@@ -281,26 +295,25 @@ def _insert_on_edges(ring: np.ndarray, points: np.ndarray, tol: float) -> np.nda
     near = np.setdiff1d(near, ring)
     if not len(near):
         return ring
-    out = []
-    block = max(1, 2_000_000 // len(near))
-    inserts: list[list[tuple[float, int]]] = [[] for _ in range(len(ring))]
-    for s in range(0, len(ring), block):
-        d = b[s : s + block] - a[s : s + block]
-        length2 = np.maximum((d * d).sum(axis=1), 1e-300)
-        rel = points[near][None, :, :] - a[s : s + block, None, :]
-        t = (rel * d[:, None, :]).sum(axis=2) / length2[:, None]
-        gap = (
-            np.abs(rel[..., 0] * d[:, None, 1] - rel[..., 1] * d[:, None, 0])
-            / np.sqrt(length2)[:, None]
-        )
-        length = np.sqrt(length2)[:, None]
-        on = (gap <= tol) & (t * length > tol) & ((1.0 - t) * length > tol)
-        for e, q in zip(*np.nonzero(on), strict=True):
-            inserts[s + e].append((float(t[e, q]), int(near[q])))
-    for e in range(len(ring)):
-        out.append(ring[e])
-        out.extend(q for _, q in sorted(inserts[e]))
-    return np.asarray(out, dtype=np.int64)
+    extent = float(np.max(hi - lo))
+    tree = shapely.STRtree(shapely.points(points[near]))
+    edges = shapely.linestrings(np.stack((a, b), axis=1))
+    e, q = tree.query(edges, predicate="dwithin", distance=2.0 * tol + 1e-12 * extent)
+    d = b[e] - a[e]
+    length2 = np.maximum((d * d).sum(axis=1), 1e-300)
+    rel = points[near][q] - a[e]
+    t = (rel * d).sum(axis=1) / length2
+    gap = np.abs(rel[:, 0] * d[:, 1] - rel[:, 1] * d[:, 0]) / np.sqrt(length2)
+    length = np.sqrt(length2)
+    on = (gap <= tol) & (t * length > tol) & ((1.0 - t) * length > tol)
+    e, q, t = e[on], near[q[on]], t[on]
+    # Each edge's start, then what lies on it by position along it (ties by point index).
+    edge = np.concatenate((np.arange(len(ring)), e))
+    inserted = np.concatenate((np.zeros(len(ring)), np.ones(len(e))))
+    along = np.concatenate((np.zeros(len(ring)), t))
+    ids = np.concatenate((ring, q)).astype(np.int64)
+    order = np.lexsort((ids, along, inserted, edge))
+    return ids[order]
 
 
 def _curves(

@@ -1,5 +1,6 @@
-"""CAD parts (STEP, IGES, BREP, .geo) read by Gmsh's OCC kernel, their boundary discretised by
-Gmsh's own 1D meshing at a target size, so every boundary node lies on the exact curve.
+"""CAD parts (STEP, IGES, BREP, and trusted .geo scripts) read by Gmsh, their boundary
+discretised by Gmsh's own 1D meshing at a target size, so every boundary node lies on the exact
+curve.
 
 The part's faces must be planar and lie in one plane (a face may have several loops: an outer
 contour and holes); a plane other than ``z = const`` is meshed in its own orthonormal axes,
@@ -12,57 +13,144 @@ curve, and one more on the fewest best-suited curves that make every face's tota
 (:func:`freemesh.geom.regions.parity_increments`); the curves are made transfinite with those
 counts and meshed in 1D, so a shared curve has one set of nodes; each face's line elements are
 chained into closed rings, which :func:`freemesh.geom.domain.parse_domain` orients (outer
-counter-clockwise, holes clockwise).
-Every failure is a one-line :class:`~freemesh.errors.DomainError`.
+counter-clockwise, holes clockwise). What Gmsh is asked is in :mod:`freemesh.io.cad_model`.
 
-Gmsh is a process-wide singleton: this holds :data:`freemesh.io.gmsh_lock.GMSH_LOCK` while it
-runs.
+Gmsh runs in a child process (:mod:`freemesh.io.cad_model` run as a script by ``python -c``), in a
+fresh temporary folder,
+with a wall-time limit (:data:`CAD_TIME_LIMIT`), an address-space limit
+(:data:`CAD_MEMORY_LIMIT`) and a file-size limit, its standard output and error (whatever Gmsh
+and OCC print, such as the STEP reader's ``**** ERR StepFile`` lines) captured in a file, never
+shown: its last error line is added to the error when Gmsh fails. OCC's import alone may take
+minutes (its STEP translator grows with the square of a loop's edges, the import of CAD labels
+with the square of the faces), and a separate Gmsh also keeps the process-wide singleton of the
+baselines free. The child sends the faces' data, and once the estimate is accepted, the rings;
+a timeout, the memory limit, a signal, a non-zero status or an end without an answer is one
+error line.
+
+A ``.geo`` file is a Gmsh script, which can run shell commands (``SystemCall``), write files
+(``Printf > file``, ``Save``; relative to the script's folder, as Gmsh resolves them), loop or
+sleep without end and end the process (``Exit;``): it is refused unless
+``trust_script=True``, and then opened by the same child, within the same limits.
+
+Bounds before work: a STEP, IGES or BREP file larger than :data:`MAX_CAD_BYTES` is not read; a
+part of more than :data:`~freemesh.io.cad_model.MAX_CAD_FACES` faces is refused right after a
+quick import (before its CAD labels are read and before fragmenting), one of more than
+:data:`~freemesh.io.cad_model.MAX_CAD_CURVES` curves before they are measured; the element
+estimate from the faces' area and the curves' lengths and curvatures
+(:func:`freemesh.geom.discretise.check_estimate`) comes before any curve is meshed.
+
+Every failure is a one-line :class:`~freemesh.errors.DomainError`.
 """
 
 from __future__ import annotations
 
+import contextlib
+import json
+import os
+import re
+import select
+import signal
+import subprocess
+import sys
+import tempfile
+import time
 from dataclasses import replace
 from pathlib import Path
+from typing import IO, Any
 
 import numpy as np
 
-from freemesh.errors import DomainError, one_line
+from freemesh.errors import DomainError, one_line, printable
 from freemesh.geom import planar
 from freemesh.geom.discretise import (
-    MAX_ELEMENTS,
     Sizing,
     as_sizing,
+    check_estimate,
     curve_counts,
-    expected_elements,
     extra_segment_cost,
 )
 from freemesh.geom.domain import Domain, parse_domain
 from freemesh.geom.regions import RegionSet, parity_increments
-from freemesh.io.gmsh_lock import GMSH_LOCK
+from freemesh.io import cad_model
+from freemesh.io.cad_model import MAX_CAD_CURVES, MAX_CAD_FACES
 
-#: Extensions read through Gmsh's OCC kernel.
+__all__ = [
+    "CAD_EXTENSIONS",
+    "CAD_MEMORY_LIMIT",
+    "CAD_TIME_LIMIT",
+    "MAX_CAD_BYTES",
+    "MAX_CAD_CURVES",
+    "MAX_CAD_FACES",
+    "load_cad",
+    "script_refusal",
+]
+
+#: Extensions read through Gmsh (``.geo`` only when trusted).
 CAD_EXTENSIONS = (".step", ".stp", ".iges", ".igs", ".brep", ".geo")
 
+#: Largest STEP, IGES or BREP file read: OCC imports about 5 kB of STEP a millisecond when its
+#: loops are short (a planar part of a few hundred faces is well under a megabyte).
+MAX_CAD_BYTES = 64 * 2**20
 
-def load_cad(path: str | Path, size: float | Sizing) -> Domain | RegionSet:
+#: Wall time Gmsh's child process may take, from its start to its last answer (Python, numpy
+#: and Gmsh start in about half a second; a part of MAX_CAD_FACES faces takes about 3 s, 10 s
+#: on a busy machine). Below a minute, so that a hanging script's error comes first.
+CAD_TIME_LIMIT = 30.0
+
+#: Address space Gmsh's child process may use: Python, numpy and Gmsh run in 0.4 GiB of it (a
+#: part of MAX_CAD_FACES faces peaks at 0.1 GiB resident), and this leaves the parent room
+#: within 2 GiB.
+CAD_MEMORY_LIMIT = 3 * 2**29
+
+#: Most bytes of answers read from the child (a ring of 500,000 nodes is about 30 MB of JSON).
+_MAX_ANSWER_BYTES = 512 * 2**20
+
+
+def script_refusal(p: Path) -> str:
+    """Why a ``.geo`` file is not opened without the user's say-so, and how to give it."""
+    return (
+        f"'{printable(str(p))}' is a Gmsh script, which can run commands and write files: "
+        "opened only when trusted (--trust-script; trust_script=True in Python)"
+    )
+
+
+def load_cad(
+    path: str | Path,
+    size: float | Sizing,
+    *,
+    trust_script: bool = False,
+    time_limit: float | None = None,
+    memory_limit: int | None = None,
+) -> Domain | RegionSet:
     """The planar faces of a CAD file with boundary nodes about ``size`` apart (module
-    docstring): a :class:`Domain` for one face, a :class:`RegionSet` for several."""
+    docstring): a :class:`Domain` for one face, a :class:`RegionSet` for several. A ``.geo``
+    script is refused unless ``trust_script``. Gmsh's child process gets ``time_limit`` seconds
+    and ``memory_limit`` bytes of address space (by default :data:`CAD_TIME_LIMIT` and
+    :data:`CAD_MEMORY_LIMIT`)."""
     p = Path(path)
+    shown = printable(str(p))
+    script = p.suffix.lower() == ".geo"
+    if script and not trust_script:
+        raise DomainError(script_refusal(p))
     if not p.is_file():
-        raise DomainError(f"cannot read '{p}': no such file")
-    import gmsh
-
-    with GMSH_LOCK:
-        gmsh.initialize(readConfigFiles=False, interruptible=False)
-        try:
-            gmsh.option.setNumber("General.Terminal", 0)
-            faces, note = _face_rings(gmsh, p, as_sizing(size))
-        except DomainError:
-            raise
-        except Exception as exc:  # Gmsh raises plain Exception with its last error
-            raise DomainError(f"cannot read CAD file '{p}': {one_line(exc)}") from None
-        finally:
-            gmsh.finalize()
+        raise DomainError(f"cannot read '{shown}': no such file")
+    if not script and p.stat().st_size > MAX_CAD_BYTES:
+        raise DomainError(
+            f"CAD file '{shown}' has {p.stat().st_size:,} bytes; at most {MAX_CAD_BYTES:,} are read"
+        )
+    seconds = CAD_TIME_LIMIT if time_limit is None else float(time_limit)
+    memory = CAD_MEMORY_LIMIT if memory_limit is None else int(memory_limit)
+    names, rings3d = _child_faces(p, as_sizing(size), script, seconds, memory)
+    every = np.concatenate([r for rings in rings3d for r in rings])
+    bad = ~np.isfinite(every).all(axis=1)
+    if bad.any():
+        x, y, z = every[int(np.argmax(bad))]
+        raise DomainError(
+            f"{'Gmsh script' if script else 'CAD file'} '{shown}' has a boundary node with a "
+            f"non-finite coordinate ({x:g}, {y:g}, {z:g})"
+        )
+    to_plane, note = _plane_coordinates(every, shown)
+    faces = [(n, [to_plane(r) for r in rings]) for n, rings in zip(names, rings3d, strict=True)]
     domains = [_face_domain(name, rings) for name, rings in faces]
     notes = (note,) if note else ()
     if len(domains) == 1:
@@ -76,84 +164,233 @@ def load_cad(path: str | Path, size: float | Sizing) -> Domain | RegionSet:
     )
 
 
-def _face_domain(name: str, rings: list[np.ndarray]) -> Domain:
-    outer = max(range(len(rings)), key=lambda k: abs(planar.signed_area(rings[k])))
-    holes = [r.tolist() for k, r in enumerate(rings) if k != outer]
-    try:
-        return parse_domain(
-            {"name": name, "outer": rings[outer].tolist(), "holes": holes},
-            odd_boundary="error",
-            duplicate_tolerance=0.0,
-        )
-    except DomainError as exc:
-        raise DomainError(f"face '{name}': {exc}") from None
-
-
-def _face_rings(
-    gmsh, p: Path, sizing: Sizing
-) -> tuple[list[tuple[str, list[np.ndarray]]], str | None]:
-    """Every face's name and boundary rings, its curves meshed at about ``size`` with counts
-    that make every face's boundary even; and a warning about the plane, if any."""
-    occ = gmsh.model.occ
-    if p.suffix.lower() == ".geo":
-        gmsh.open(str(p))
-    else:
-        occ.importShapes(str(p))
-        occ.synchronize()
-    faces = gmsh.model.getEntities(2)
-    if not faces:
-        raise DomainError(f"CAD file '{p}' has no face to mesh")
-    for _, tag in faces:
-        kind = gmsh.model.getType(2, tag)
-        if kind not in ("Plane", "Plane surface"):
-            raise DomainError(f"face {tag} of CAD file '{p}' is not planar (a {kind} surface)")
-    names = _face_names(gmsh, faces)
-    if len(faces) > 1 and p.suffix.lower() != ".geo":
-        faces = _fragmented(gmsh, p, faces)
-    area = sum(occ.getMass(2, t) for _, t in faces) if p.suffix.lower() != ".geo" else 0.0
-    size = sizing.straight
-    if expected_elements(area, size) > MAX_ELEMENTS:
-        raise DomainError(
-            f"--size {size:g} asks for about {expected_elements(area, size):.3g} elements on "
-            f"'{p.name}' (area {area:g}); more than {MAX_ELEMENTS:,} is refused"
-        )
-    bounds = [
-        sorted({abs(c) for _, c in gmsh.model.getBoundary([f], oriented=False)}) for f in faces
-    ]
-    curves = sorted({c for b in bounds for c in b})
-    owners = [tuple(k for k, b in enumerate(bounds) if c in b) for c in curves]
-    lengths = np.array(
-        [
-            occ.getMass(1, c) if p.suffix.lower() != ".geo" else _curve_length(gmsh, c)
-            for c in curves
-        ]
-    )
-    closed = np.array([_is_closed(gmsh, c) for c in curves])
-    curvature = np.array([_largest_curvature(gmsh, c) for c in curves])
-    counts = curve_counts(lengths, curvature, sizing, np.where(closed, 3, 1))
+def _counts(shown: str, info: dict[str, Any], sizing: Sizing) -> np.ndarray:
+    """Segments per curve (:func:`curve_counts`, every face made even), once the estimate from
+    the faces' area and the curves' lengths and curvatures is accepted."""
+    lengths = np.asarray(info["lengths"], dtype=np.float64)
+    curvature = np.asarray(info["curvature"], dtype=np.float64)
+    minimum = np.where(np.asarray(info["closed"], dtype=bool), 3, 1)
+    check_estimate(f"'{shown}'", float(info["area"]), lengths, sizing, curvature, minimum)
+    counts = curve_counts(lengths, curvature, sizing, minimum)
     cost = extra_segment_cost(lengths, counts, sizing.local(curvature))
-    counts = parity_increments(counts, owners, cost, len(faces))
-    for c, n in zip(curves, counts, strict=True):
-        gmsh.model.mesh.setTransfiniteCurve(c, int(n) + 1)
-    gmsh.model.mesh.generate(1)
-    _, coords, _ = gmsh.model.mesh.getNodes(1, -1, includeBoundary=True)
-    to_plane, note = _plane_coordinates(np.asarray(coords).reshape(-1, 3), p)
-    return [(names[k], _chain(gmsh, b, to_plane)) for k, b in enumerate(bounds)], note
+    owners = [tuple(o) for o in info["owners"]]
+    return parity_increments(counts, owners, cost, len(info["bounds"]))
 
 
-def _plane_coordinates(xyz: np.ndarray, p: Path):
+class _Ended(Exception):
+    """The child closed its answers without the one awaited."""
+
+
+class _Late(Exception):
+    """The time limit passed."""
+
+
+class _Answers:
+    """JSON lines read from the child's answer pipe, each awaited until the deadline."""
+
+    def __init__(self, fd: int, deadline: float) -> None:
+        self.fd, self.deadline, self.buffer, self.size = fd, deadline, bytearray(), 0
+
+    def next(self) -> dict[str, Any]:
+        while b"\n" not in self.buffer:
+            left = self.deadline - time.monotonic()
+            if left <= 0:
+                raise _Late
+            ready, _, _ = select.select([self.fd], [], [], left)
+            if not ready:
+                continue
+            chunk = os.read(self.fd, 1 << 20)
+            if not chunk:
+                raise _Ended
+            self.buffer += chunk
+            self.size += len(chunk)
+            if self.size > _MAX_ANSWER_BYTES:
+                raise ValueError("too long an answer")
+        line, _, rest = bytes(self.buffer).partition(b"\n")
+        self.buffer = bytearray(rest)
+        message = json.loads(line)
+        if not isinstance(message, dict):
+            raise ValueError("not an object")
+        return message
+
+
+class _Child:
+    """Gmsh's child process for one part (module docstring), and what it printed."""
+
+    def __init__(
+        self, p: Path, script: bool, seconds: float, memory: int, work: str, printed: IO[bytes]
+    ) -> None:
+        # cad_model imports nothing of the package: run as a file, it is this very version.
+        source = str(Path(cad_model.__file__))
+        runner = f"import runpy; runpy.run_path({source!r}, run_name='__main__')"
+        env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MALLOC_ARENA_MAX="2")
+        env["PYTHONWARNINGS"] = "ignore"  # its printing is captured, never shown
+        read_fd, write_fd = os.pipe()
+        argv = ["script" if script else "import", str(p.resolve()), str(write_fd)]
+        argv += [repr(seconds), str(memory), str(MAX_CAD_FACES), str(MAX_CAD_CURVES)]
+        self.printed, self.memory = printed, memory
+        try:
+            self.proc = subprocess.Popen(
+                [sys.executable, "-c", runner, *argv],
+                cwd=work,
+                env=env,
+                stdin=subprocess.PIPE,
+                stdout=printed,
+                stderr=printed,
+                pass_fds=(write_fd,),
+                start_new_session=True,  # its own process group: killed with what it starts
+            )
+        except OSError:
+            os.close(read_fd)
+            raise
+        finally:
+            os.close(write_fd)
+        self.read_fd = read_fd
+        self.answers = _Answers(read_fd, time.monotonic() + seconds)
+
+    def send(self, message: dict) -> None:
+        assert self.proc.stdin is not None
+        self.proc.stdin.write((json.dumps(message) + "\n").encode())
+        self.proc.stdin.flush()
+
+    def output(self) -> str:
+        """What the child printed (the first MiB)."""
+        self.printed.seek(0)
+        return self.printed.read(1 << 20).decode("utf-8", errors="replace")
+
+    def reap(self, timeout: float):
+        """Wait up to ``timeout`` for the child to end (then kill it); its resource usage."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            pid, status, usage = os.wait4(self.proc.pid, os.WNOHANG)
+            if pid:
+                self.proc.returncode = os.waitstatus_to_exitcode(status)
+                return usage
+            time.sleep(0.02)
+        self.stop()
+        return None
+
+    def stop(self) -> None:
+        """Kill the child's process group (a script's own children too), reap the child and
+        close the pipes."""
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(self.proc.pid, signal.SIGKILL)  # its group id is its pid
+        if self.proc.returncode is None:
+            with contextlib.suppress(ChildProcessError):
+                self.proc.wait()
+        os.close(self.read_fd)
+        if self.proc.stdin is not None:
+            with contextlib.suppress(OSError):
+                self.proc.stdin.close()
+
+
+def _child_faces(
+    p: Path, sizing: Sizing, script: bool, seconds: float, memory: int
+) -> tuple[list[str], list[list[np.ndarray]]]:
+    """The faces' names and 3D rings of a CAD file (or a trusted script), read by Gmsh in a
+    child process (module docstring) that is killed, with anything it started, on return."""
+    shown = printable(str(p))
+    head = f"Gmsh script '{shown}'" if script else f"CAD file '{shown}'"
+    with (
+        tempfile.TemporaryDirectory(prefix="freemesh-gmsh-") as work,
+        tempfile.TemporaryFile() as printed,
+    ):
+        try:
+            child = _Child(p, script, seconds, memory, work, printed)
+        except OSError as exc:
+            raise DomainError(f"{head}: cannot start Gmsh's process: {one_line(exc)}") from None
+        try:
+            info = _answer(child, "info", head)
+            child.send({"counts": _counts(shown, info, sizing).tolist()})
+            rings = _answer(child, "rings", head)
+            names = [str(n) for n in info["names"]]
+            faces = [[np.asarray(r, dtype=np.float64).reshape(-1, 3) for r in f] for f in rings]
+            if len(faces) != len(names) or not all(faces):
+                raise ValueError("faces without rings")
+            return names, faces
+        except _Late:
+            what = "a trusted script" if script else "reading a CAD file"
+            raise DomainError(
+                f"{head} took more than {seconds:g} s (the time limit for {what}), so it was "
+                "stopped"
+            ) from None
+        except (_Ended, BrokenPipeError):
+            usage = child.reap(5.0)
+            raise DomainError(_ending(head, script, child, usage)) from None
+        except DomainError:
+            raise
+        except (ValueError, KeyError, TypeError, IndexError):  # not what the child sends
+            raise DomainError(f"{head}: Gmsh's process answered in an odd form") from None
+        finally:
+            child.stop()
+
+
+def _answer(child: _Child, key: str, head: str) -> Any:
+    """The awaited answer ``key`` from the child, or its report of a failure as an error."""
+    message = child.answers.next()
+    if "problem" in message:
+        raise DomainError(f"{head} {printable(str(message['problem']))}")
+    if "memory" in message:
+        raise DomainError(_memory_note(head, child.memory))
+    if "error" in message:
+        text = " ".join(str(message["error"]).split())
+        text = printable(text if len(text) <= 200 else text[:197] + "...") or "Gmsh failed"
+        raise DomainError(f"cannot read {head}: {text}{_detail(child.output(), text)}")
+    return message[key]
+
+
+def _ending(head: str, script: bool, child: _Child, usage) -> str:
+    """What the way the child ended says: ``Exit;`` (status 0 without an answer), the memory
+    limit (its peak near it), a signal, a non-zero status; with its last error line."""
+    detail = _detail(child.output())
+    code = child.proc.returncode
+    peak = 1024 * usage.ru_maxrss if usage is not None else 0
+    if code == 0:
+        why = "(Exit;?) " if script else ""
+        return f"{head} ended Gmsh's process {why}before its geometry was read{detail}"
+    if peak > 0.8 * child.memory:  # what it printed then is about failed allocations
+        return _memory_note(head, child.memory)
+    if code is not None and code < 0:
+        name = signal.Signals(-code).name if -code in signal.valid_signals() else str(-code)
+        return f"{head} stopped Gmsh's process by {name}{detail}"
+    return f"{head} stopped Gmsh's process with exit status {code}{detail}"
+
+
+def _memory_note(head: str, memory: int) -> str:
+    return f"{head} needs more than Gmsh's memory limit ({memory / 2**30:.3g} GiB)"
+
+
+_ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")
+
+
+def _detail(text: str, said: str = "") -> str:
+    """The last error line of what Gmsh, OCC or a script printed, as `` (Gmsh: ...)``; empty
+    when there is none or ``said`` has it already."""
+    lines = [_ANSI.sub("", line).strip(" *\t\r") for line in text.splitlines()]
+    errors = [ln for ln in lines if re.search(r"\bERR\b|error|fail", ln, re.IGNORECASE)]
+    if not errors:
+        return ""
+    line = " ".join(errors[-1].replace("ERR ", "").split())
+    if line in said:
+        return ""
+    line = printable(line if len(line) <= 160 else line[:157] + "...")
+    return f" (Gmsh: {line})"
+
+
+def _plane_coordinates(xyz: np.ndarray, shown: str):
     """The map from 3D points to 2D coordinates in the faces' plane, and a warning when it is
     not ``z = const``: then the plane's own orthonormal axes (origin and axes in the warning).
     Faces in different planes are refused."""
-    extent = float(np.ptp(xyz, axis=0).max()) if len(xyz) else 0.0
-    tol = 1e-9 * max(extent, 1e-300)
-    if not len(xyz) or np.ptp(xyz[:, 2]) <= tol:
-        return (lambda x: x[..., :2]), None
-    origin = xyz.mean(axis=0)
-    _, _, axes = np.linalg.svd(xyz - origin, full_matrices=False)
+    with np.errstate(all="ignore"):  # huge coordinates: caught by parse_domain
+        extent = float(np.ptp(xyz, axis=0).max()) if len(xyz) else 0.0
+        tol = 1e-9 * max(extent, 1e-300)
+        if not len(xyz) or np.ptp(xyz[:, 2]) <= tol:
+            return (lambda x: x[..., :2]), None
+        origin = xyz.mean(axis=0)
+        _, _, axes = np.linalg.svd(xyz - origin, full_matrices=False)
     u, v, normal = axes
     if np.abs((xyz - origin) @ normal).max() > tol:
-        raise DomainError(f"the faces of CAD file '{p}' are not in one plane")
+        raise DomainError(f"the faces of CAD file '{shown}' are not in one plane")
     if np.cross(u, v) @ np.array([0.0, 0.0, 1.0]) < 0:  # keep y-up when looking down z
         v = -v
     fmt = lambda a: "(" + ", ".join(f"{c:.6g}" for c in a) + ")"  # noqa: E731
@@ -164,80 +401,14 @@ def _plane_coordinates(xyz: np.ndarray, p: Path):
     return (lambda x: np.stack([(x - origin) @ u, (x - origin) @ v], axis=-1)), note
 
 
-def _face_names(gmsh, faces: list[tuple[int, int]]) -> list[str]:
-    """A face's CAD label (the last part of Gmsh's entity name), unless it is missing, repeated
-    or the STEP translator's own (``Open CASCADE STEP translator ...``): then ``face<k>``."""
-    labels = [gmsh.model.getEntityName(2, t).split("/")[-1].strip() for _, t in faces]
-    return [
-        label
-        if label and not label.startswith("Open CASCADE") and labels.count(label) == 1
-        else f"face{k + 1}"
-        for k, label in enumerate(labels)
-    ]
-
-
-def _fragmented(gmsh, p: Path, faces: list[tuple[int, int]]) -> list[tuple[int, int]]:
-    """The faces made to share the curves where they touch (OCC's boolean fragment); faces
-    that overlap are refused."""
-    occ = gmsh.model.occ
-    before = sum(occ.getMass(2, t) for _, t in faces)
-    _, pieces = occ.fragment(faces[:1], faces[1:])
-    occ.synchronize()
-    if any(len(piece) != 1 for piece in pieces):
-        raise DomainError(f"faces of CAD file '{p}' overlap; regions must only touch")
-    out = [piece[0] for piece in pieces]  # in the order of ``faces``
-    if abs(sum(occ.getMass(2, t) for _, t in out) - before) > 1e-9 * before:
-        raise DomainError(f"faces of CAD file '{p}' overlap; regions must only touch")
-    return out
-
-
-def _largest_curvature(gmsh, c: int) -> float:
-    """The largest curvature along curve ``c`` (sampled at 33 parameters; 0 on a line)."""
-    lo, hi = gmsh.model.getParametrizationBounds(1, c)
-    k = gmsh.model.getCurvature(1, c, np.linspace(lo[0], hi[0], 33))
-    return float(np.max(np.abs(k))) if len(k) else 0.0
-
-
-def _curve_length(gmsh, c: int) -> float:
-    lo, hi = gmsh.model.getParametrizationBounds(1, c)
-    t = np.linspace(lo[0], hi[0], 257)
-    xyz = np.asarray(gmsh.model.getValue(1, c, t)).reshape(-1, 3)
-    return float(np.linalg.norm(np.diff(xyz, axis=0), axis=1).sum())
-
-
-def _is_closed(gmsh, c: int) -> bool:
-    ends = gmsh.model.getBoundary([(1, c)], oriented=False)
-    return len({t for _, t in ends}) < 2
-
-
-def _chain(gmsh, curves: list[int], to_plane) -> list[np.ndarray]:
-    """The curves' line elements chained into closed rings of node coordinates (mapped into
-    the plane by ``to_plane``)."""
-    neighbours: dict[int, list[int]] = {}
-    xy: dict[int, np.ndarray] = {}
-    for c in curves:
-        tags, coords, _ = gmsh.model.mesh.getNodes(1, c, includeBoundary=True)
-        for t, x in zip(tags, to_plane(np.asarray(coords).reshape(-1, 3)), strict=True):
-            xy[int(t)] = x
-        _, _, elems = gmsh.model.mesh.getElements(1, c)
-        for a, b in np.asarray(elems[0], dtype=np.int64).reshape(-1, 2):
-            neighbours.setdefault(int(a), []).append(int(b))
-            neighbours.setdefault(int(b), []).append(int(a))
-    if any(len(v) != 2 for v in neighbours.values()):
-        raise DomainError("the face's boundary curves do not form closed loops")
-    rings, seen = [], set()
-    for start in neighbours:
-        if start in seen:
-            continue
-        ring, prev, at = [start], None, start
-        seen.add(start)
-        while True:
-            a, b = neighbours[at]
-            nxt = b if a == prev else a
-            if nxt == start:
-                break
-            ring.append(nxt)
-            seen.add(nxt)
-            prev, at = at, nxt
-        rings.append(np.array([xy[t] for t in ring]))
-    return rings
+def _face_domain(name: str, rings: list[np.ndarray]) -> Domain:
+    outer = max(range(len(rings)), key=lambda k: abs(planar.signed_area(rings[k])))
+    holes = [r.tolist() for k, r in enumerate(rings) if k != outer]
+    try:
+        return parse_domain(
+            {"name": name, "outer": rings[outer].tolist(), "holes": holes},
+            odd_boundary="error",
+            duplicate_tolerance=0.0,
+        )
+    except DomainError as exc:
+        raise DomainError(f"face '{printable(name)}': {exc}") from None

@@ -6,87 +6,121 @@
   named by ``properties.name``; ``.wkt``: a POLYGON or MULTIPOLYGON (read by shapely). Several
   polygons are a :class:`~freemesh.geom.regions.RegionSet`: one conforming mesh, the edges
   they share discretised once;
-- ``.step``/``.stp``/``.iges``/``.igs``/``.brep``/``.geo``: a planar face through Gmsh's OCC
-  kernel (:mod:`freemesh.io.cad`); ``.dxf``: closed contours (:mod:`freemesh.io.dxf`); these
-  need a size.
+- ``.step``/``.stp``/``.iges``/``.igs``/``.brep``: planar faces through Gmsh's OCC kernel, and
+  ``.geo`` (a Gmsh script, run only with ``trust_script=True``, in a child process with limits)
+  (:mod:`freemesh.io.cad`); ``.dxf``: closed contours (:mod:`freemesh.io.dxf`); these need a
+  size.
 
 With ``size`` every boundary curve is discretised at about that size, corners kept
 (:func:`freemesh.geom.discretise.discretise_polygon`); without it a polygon keeps its points as
-nodes. ``size`` is refused when not a positive number or when it implies more than
-:data:`~freemesh.geom.discretise.MAX_ELEMENTS` elements. Every failure is a one-line
+nodes. ``size`` is refused when not a positive real number (any numeric type, numpy scalars
+too; not a bool), and, before any curve is discretised, when it implies more than
+:data:`~freemesh.geom.discretise.MAX_ELEMENTS` elements or
+:data:`~freemesh.geom.discretise.MAX_BOUNDARY_SEGMENTS` boundary segments
+(:func:`freemesh.geom.discretise.check_estimate`). Every failure is a one-line
 :class:`~freemesh.errors.DomainError`.
 """
 
 from __future__ import annotations
 
-import json
 import math
+import numbers
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from freemesh.errors import DomainError, one_line
-from freemesh.geom.discretise import (
-    MAX_ELEMENTS,
-    Sizing,
-    discretise_polygon,
-    expected_elements,
-)
+from freemesh.errors import DomainError, one_line, printable
+from freemesh.geom.discretise import Sizing, as_sizing, check_estimate, discretise_polygon
 from freemesh.geom.domain import Domain, OddBoundary, parse_domain
 from freemesh.geom.regions import RegionSet, conforming_regions
-from freemesh.io.cad import CAD_EXTENSIONS, load_cad
+from freemesh.io.cad import CAD_EXTENSIONS, load_cad, script_refusal
 from freemesh.io.dxf import load_dxf
-from freemesh.io.files import read_json
+from freemesh.io.files import MAX_JSON_BYTES, decode_json, read_json
 
 #: Extensions read as polygons by shapely.
 SHAPELY_EXTENSIONS = (".geojson", ".wkt")
 
 
 def load_geometry(
-    path: str | Path, size: float | Sizing | None = None, odd_boundary: OddBoundary = "split"
+    path: str | Path,
+    size: float | Sizing | None = None,
+    odd_boundary: OddBoundary = "split",
+    *,
+    trust_script: bool = False,
 ) -> Domain | RegionSet:
     """Read a geometry file (module docstring) as a validated domain, or as a region set when
     it holds several polygons or regions. ``size`` may carry bounds for curved boundaries
-    (:class:`~freemesh.geom.discretise.Sizing`: CAD and DXF curves)."""
+    (:class:`~freemesh.geom.discretise.Sizing`: CAD and DXF curves). A ``.geo`` Gmsh script is
+    refused unless ``trust_script`` (:func:`freemesh.io.cad.load_cad`)."""
     p = Path(path)
     ext = p.suffix.lower()
     sizing = checked_sizing(size)
+    if ext == ".geo" and not trust_script:  # before asking for a size it would not use
+        raise DomainError(script_refusal(p))
     if ext in CAD_EXTENSIONS or ext == ".dxf":
         if sizing is None:
-            raise DomainError(f"'{p}' is a CAD file: give the element size with --size")
-        geometry = load_dxf(p, sizing) if ext == ".dxf" else load_cad(p, sizing)
-        return check_count(geometry, sizing.straight)
-    h = None if sizing is None else sizing.straight
+            raise DomainError(
+                f"'{printable(str(p))}' is a CAD file: give the element size with --size"
+            )
+        if ext == ".dxf":
+            return load_dxf(p, sizing)
+        return load_cad(p, sizing, trust_script=trust_script)
     if ext in SHAPELY_EXTENSIONS:
-        return shapely_geometry(_shapely_regions(p), p.stem, h, odd_boundary)
-    return polygon_domain(read_json(p, "domain file", DomainError), p.stem, h, odd_boundary)
+        return shapely_geometry(_shapely_regions(p), p.stem, sizing, odd_boundary)
+    return polygon_domain(read_json(p, "domain file", DomainError), p.stem, sizing, odd_boundary)
 
 
-def checked_sizing(size: float | Sizing | None) -> Sizing | None:
-    """``size`` as a :class:`Sizing`, every number in it checked (:func:`check_size`)."""
+def checked_sizing(size: Any) -> Sizing | None:
+    """``size`` as a :class:`Sizing` of floats, every number in it checked (:func:`check_size`)."""
     if size is None:
         return None
     if not isinstance(size, Sizing):
-        check_size(size)
-        return Sizing(float(size))
-    check_size(size.size)
-    for flag, value in (("--size-min", size.size_min), ("--size-max", size.size_max)):
-        if value is not None:
-            check_size(value, flag)
-    return size
+        return Sizing(check_size(size))
+    out = Sizing(
+        check_size(size.size),
+        None if size.size_min is None else check_size(size.size_min, "--size-min"),
+        None if size.size_max is None else check_size(size.size_max, "--size-max"),
+    )
+    if out.size_min is not None and out.size_max is not None and out.size_min > out.size_max:
+        raise DomainError(
+            f"--size-min {out.size_min:g} is above --size-max {out.size_max:g}: no segment fits"
+        )
+    return out
+
+
+def check_size(size: Any, flag: str = "--size") -> float:
+    """``size`` as a float; refused unless a positive finite real number of any type (Python's,
+    numpy's, a ``Fraction``) other than a bool."""
+    value = math.nan
+    # bool is an int to Python, but True is no size; numpy's bool is no numbers.Real.
+    if isinstance(size, numbers.Real) and not isinstance(size, bool):
+        try:
+            value = float(size)
+        except (OverflowError, ValueError):  # an int past float's range
+            value = math.nan
+    if not (math.isfinite(value) and value > 0.0):
+        try:
+            shown = repr(size)
+        except ValueError:  # an int of more digits than Python writes out
+            shown = f"an {type(size).__name__} of more than 4300 digits"
+        shown = shown if len(shown) <= 40 else shown[:37] + "..."
+        raise DomainError(f"{flag} must be a positive number, not {printable(shown)}")
+    return value
 
 
 def polygon_domain(
-    data: Any, name: str, size: float | None, odd_boundary: OddBoundary = "split"
+    data: Any, name: str, size: float | Sizing | None, odd_boundary: OddBoundary = "split"
 ) -> Domain:
     """A polygon (either JSON form, decoded) as a domain: its points the nodes, or, with a
     size, its corners, every edge then discretised at about that size (so three corners do,
-    and an odd count of corners is no matter)."""
+    and an odd count of corners is no matter), once the estimate at that size is accepted."""
     if size is None:
-        return check_count(parse_domain(data, default_name=name, odd_boundary=odd_boundary), None)
+        return parse_domain(data, default_name=name, odd_boundary=odd_boundary)
+    sizing = as_sizing(size)
     corners = parse_domain(data, default_name=name, odd_boundary="keep", min_points=3)
-    return at_size(check_count(corners, size), size)
+    check_estimate(f"domain '{corners.name}'", corners.area, corners.segment_lengths(), sizing)
+    return at_size(corners, sizing.straight)
 
 
 def at_size(domain: Domain, size: float) -> Domain:
@@ -98,66 +132,61 @@ def at_size(domain: Domain, size: float) -> Domain:
     )
 
 
-def check_size(size: Any, flag: str = "--size") -> None:
-    """Refuse a size that is not a positive finite number."""
-    if isinstance(size, bool) or not isinstance(size, int | float) or not math.isfinite(size):
-        raise DomainError(f"{flag} must be a positive number, not {size!r}")
-    if size <= 0:
-        raise DomainError(f"{flag} must be a positive number, not {size!r}")
-
-
-def check_count(domain: Domain | RegionSet, size: float | None) -> Domain | RegionSet:
-    if size is not None and expected_elements(domain.area, size) > MAX_ELEMENTS:
-        raise DomainError(
-            f"--size {size:g} asks for about {expected_elements(domain.area, size):.3g} "
-            f"elements on domain '{domain.name}' (area {domain.area:g}); more than "
-            f"{MAX_ELEMENTS:,} is refused"
-        )
-    return domain
-
-
 def _shapely_regions(p: Path) -> list[tuple[str, list]]:
     """The regions of a GeoJSON or WKT file: ``(name, shapely polygons)`` pairs. Every GeoJSON
     feature is a region named by ``properties.name`` (features of one name are one region); a
     bare geometry, or WKT, is one region named after the file."""
+    shown = printable(str(p))
+    try:
+        if p.stat().st_size > MAX_JSON_BYTES:
+            raise DomainError(
+                f"'{shown}' has {p.stat().st_size:,} bytes; at most {MAX_JSON_BYTES:,} are read"
+            )
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DomainError(f"cannot read '{shown}': {one_line(exc)}") from None
+    with np.errstate(all="ignore"):  # shapely notes NaN coordinates: parse_domain refuses them
+        named = _named_shapes(p, text)
+    regions: dict[str, list] = {}
+    for label, g in named:
+        polygons = shapely_polygons(g)
+        if polygons is None:
+            raise DomainError(f"'{shown}' holds a {g.geom_type}, not a polygon")
+        regions.setdefault(label, []).extend(polygons)
+    if not any(regions.values()):
+        raise DomainError(f"'{shown}' holds no polygon")
+    return list(regions.items())
+
+
+def _named_shapes(p: Path, text: str) -> list[tuple[str, Any]]:
+    """The ``(label, shapely geometry)`` pairs of a GeoJSON or WKT text."""
     import shapely
     from shapely.geometry import shape
 
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise DomainError(f"cannot read '{p}': {one_line(exc)}") from None
+    shown = printable(str(p))
     try:
         if p.suffix.lower() == ".wkt":
             named = [(p.stem, shapely.from_wkt(text.strip()))]
         else:
-            features = _features(json.loads(text), p)
+            features = _features(decode_json(text, shown, DomainError), p)
             named = []
             for k, f in enumerate(features):
                 if not isinstance(f, dict):
-                    raise DomainError(f"'{p}': feature {k} is not a JSON object")
+                    raise DomainError(f"'{shown}': feature {k} is not a JSON object")
                 if f.get("type") != "Feature":
                     named.append((p.stem, shape(f)))
                     continue
                 if not f.get("geometry"):
-                    raise DomainError(f"'{p}': feature {k} has no geometry")
+                    raise DomainError(f"'{shown}': feature {k} has no geometry")
                 label = (f.get("properties") or {}).get("name")
                 label = label if isinstance(label, str) and label.strip() else None
                 default = p.stem if len(features) == 1 else f"region{k + 1}"
                 named.append((label or default, shape(f["geometry"])))
     except DomainError:
         raise
-    except Exception as exc:  # json, shapely: malformed geometry
-        raise DomainError(f"cannot read '{p}': {one_line(exc)}") from None
-    regions: dict[str, list] = {}
-    for label, g in named:
-        polygons = shapely_polygons(g)
-        if polygons is None:
-            raise DomainError(f"'{p}' holds a {g.geom_type}, not a polygon")
-        regions.setdefault(label, []).extend(polygons)
-    if not any(regions.values()):
-        raise DomainError(f"'{p}' holds no polygon")
-    return list(regions.items())
+    except Exception as exc:  # shapely: malformed geometry; RecursionError on deep nesting
+        raise DomainError(f"cannot read '{shown}': {one_line(exc)}") from None
+    return named
 
 
 def shapely_polygons(g: Any) -> list | None:
@@ -173,17 +202,48 @@ def shapely_polygons(g: Any) -> list | None:
 
 
 def shapely_geometry(
-    regions: list[tuple[str, list]], name: str, size: float | None, odd_boundary: OddBoundary
+    regions: list[tuple[str, list]],
+    name: str,
+    size: float | Sizing | None,
+    odd_boundary: OddBoundary,
 ) -> Domain | RegionSet:
     """One polygon as a :class:`Domain`; several (or several regions) as a :class:`RegionSet`
-    sharing their touching edges."""
+    sharing their touching edges, once the estimate at ``size`` is accepted."""
     if len(regions) == 1 and len(regions[0][1]) == 1:
         label = regions[0][0]
         return polygon_domain(polygon_object(regions[0][1][0], label), label, size, odd_boundary)
     rings = [(label, [_polygon_rings(g) for g in polys]) for label, polys in regions]
-    out = conforming_regions(name, rings, size, odd_boundary)
-    check_count(out, size)
-    return out
+    if size is None:
+        return conforming_regions(name, rings, None, odd_boundary)
+    sizing = as_sizing(size)
+    _check_regions(name, [poly for _, polys in rings for poly in polys], sizing)
+    return conforming_regions(name, rings, sizing.straight, odd_boundary)
+
+
+def _check_regions(name: str, polygons: list[list[np.ndarray]], sizing: Sizing) -> None:
+    """The estimate of :func:`~freemesh.geom.discretise.check_estimate` for polygons before
+    :func:`~freemesh.geom.regions.conforming_regions` discretises them: their areas (outer
+    ring less holes) and every ring's edges (an edge two regions share counts twice, which
+    errs on the safe side). Polygons with a non-finite point are left to it, as its validation
+    refuses them, naming the point, before it discretises anything."""
+    rings = [r for poly in polygons for r in poly]
+    if not all(np.isfinite(r).all() for r in rings):
+        return
+    with np.errstate(all="ignore"):  # coordinates near float's range: inf, refused below
+        area = sum(
+            max(0.0, abs(_shoelace(poly[0])) - sum(abs(_shoelace(h)) for h in poly[1:]))
+            for poly in polygons
+        )
+        lengths = np.concatenate(
+            [np.linalg.norm(np.roll(r, -1, axis=0) - r, axis=1) for r in rings]
+        )
+    check_estimate(f"regions of '{name}'", float(area), lengths, sizing)
+
+
+def _shoelace(ring: np.ndarray) -> float:
+    """The signed area of a ring (counter-clockwise positive)."""
+    x, y = ring[:, 0], ring[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
 
 
 def _polygon_rings(polygon) -> list[np.ndarray]:
@@ -204,7 +264,7 @@ def polygon_object(polygon, name: str) -> dict:
 
 def _features(data: Any, p: Path) -> list[dict]:
     if not isinstance(data, dict) or "type" not in data:
-        raise DomainError(f"'{p}' is not GeoJSON (no 'type')")
+        raise DomainError(f"'{printable(str(p))}' is not GeoJSON (no 'type')")
     if data["type"] == "FeatureCollection":
         return list(data.get("features") or [])
     return [data]

@@ -10,8 +10,12 @@
 A mesh of several regions (``quad_region``, names in ``meta["regions"]``) writes them as the
 top-level ``"quad_region"`` list in JSON, physical groups named after the regions in ``.msh``
 (tags 1, 2, ... in the order of ``meta["regions"]``), a ``region`` cell array in ``.vtu`` and
-one element set per region in ``.inp`` (its name made of letters, digits and ``_``). Reading
-``.json`` and ``.msh`` gives the regions back.
+one element set per region in ``.inp``. Names are escaped where the format has syntax, so any
+name round-trips and none can inject a line: a ``.msh`` physical name has ``"``, ``%``, ``\\``
+and control characters percent-encoded (``%22``; :func:`msh_name`, undone on reading), an
+``.inp`` set name is letters and digits with every other character as ``_XX`` (its UTF-8 bytes
+in hex; :func:`inp_set_name`, which two different names never share). Reading ``.json`` and
+``.msh`` gives the regions back.
 
 Nodes are 2D (y-up); the meshio formats store them in 3D with ``z = 0`` and reading drops ``z``.
 Every element read back is reordered counter-clockwise (:meth:`Mesh.oriented`). Writing is
@@ -30,9 +34,9 @@ from typing import Any
 
 import numpy as np
 
-from freemesh.errors import MeshFormatError, one_line
+from freemesh.errors import MeshFormatError, one_line, printable
 from freemesh.geom.mesh import Mesh
-from freemesh.io.files import atomic_write, read_json, write_text
+from freemesh.io.files import atomic_write, read_json, regular_file, write_text
 
 #: Extension -> meshio format name for writing (``None``: FreeMesh's own JSON).
 _WRITE_FORMATS: dict[str, str | None] = {
@@ -45,6 +49,9 @@ _WRITE_FORMATS: dict[str, str | None] = {
 _READ_FORMATS: dict[str, str | None] = {**_WRITE_FORMATS, ".msh": "gmsh"}
 
 SUPPORTED_EXTENSIONS: tuple[str, ...] = tuple(_WRITE_FORMATS)
+
+#: Largest mesh file read (a mesh of 10^6 quads is about 100 MB in any of the formats).
+MAX_MESH_BYTES = 1024 * 2**20
 
 #: Abaqus plane-stress element names (meshio would pick CAX4P / R3D3).
 _ABAQUS_NAMES = {"quad": "CPS4", "triangle": "CPS3"}
@@ -81,10 +88,7 @@ def read_mesh(path: str | Path) -> Mesh:
     """
     p = Path(path)
     ext = _extension(p)
-    if not p.exists():
-        raise MeshFormatError(f"mesh file '{p}' does not exist")
-    if p.is_dir():
-        raise MeshFormatError(f"mesh file '{p}' is a directory")
+    regular_file(p, "mesh file", MeshFormatError, MAX_MESH_BYTES)
     fmt = _READ_FORMATS[ext]
     mesh = _read_json(p) if fmt is None else _read_meshio(p, fmt)
     return mesh.oriented()
@@ -179,8 +183,9 @@ def _is_number(v: Any, integral: bool) -> bool:
     if isinstance(v, bool):
         return False
     if integral:
-        return isinstance(v, int)
-    return isinstance(v, int | float)
+        # Beyond int64 it is no node index (and numpy could not hold it).
+        return isinstance(v, int) and -(2**63) <= v < 2**63
+    return isinstance(v, int | float) and (isinstance(v, float) or abs(v) < 2**1023)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -231,11 +236,13 @@ def _write_meshio(mesh: Mesh, tmp: Path, fmt: str) -> None:
         tags = [t + 1 for t in tags]
         m.cell_data = {"gmsh:physical": tags, "gmsh:geometrical": tags}
         if mesh.quad_region is not None:
-            m.field_data = {n: np.array([k + 1, 2]) for k, n in enumerate(region_names(mesh))}
+            m.field_data = {
+                msh_name(n): np.array([k + 1, 2]) for k, n in enumerate(region_names(mesh))
+            }
     elif fmt == "abaqus" and mesh.quad_region is not None:
         region = m.cell_data.pop("region")
         m.cell_sets = {
-            _set_name(n): [np.flatnonzero(r == k) for r in region]
+            inp_set_name(n): [np.flatnonzero(r == k) for r in region]
             for k, n in enumerate(region_names(mesh))
         }
     try:
@@ -247,10 +254,48 @@ def _write_meshio(mesh: Mesh, tmp: Path, fmt: str) -> None:
         raise MeshFormatError(f"cannot write {fmt} mesh: {_one_line(exc)}") from None
 
 
-def _set_name(name: str) -> str:
-    """An Abaqus set name: letters, digits and ``_``, starting with a letter."""
-    out = "".join(c if c.isalnum() and c.isascii() else "_" for c in name)
-    return out if out[:1].isalpha() else f"R_{out}"
+def msh_name(name: str) -> str:
+    """A Gmsh physical name: ``"``, ``%``, ``\\`` and control characters (also the Unicode line
+    separators) percent-encoded as their UTF-8 bytes, so the name stays one quoted token on
+    one line; :func:`msh_name_decoded` undoes it."""
+    return "".join(
+        "".join(f"%{b:02X}" for b in c.encode("utf-8"))
+        if c in '"%\\' or printable(c) != c
+        else c
+        for c in name
+    )
+
+
+def msh_name_decoded(name: str) -> str:
+    """The region name of a Gmsh physical name written by :func:`msh_name`."""
+    from urllib.parse import unquote
+
+    return unquote(name, errors="replace") if "%" in name else name
+
+
+#: Abaqus names are at most 80 characters.
+_INP_NAME_LENGTH = 80
+
+
+def inp_set_name(name: str) -> str:
+    """An Abaqus set name: a name of ASCII letters and digits starting with a letter stays as
+    it is; any other becomes ``X_`` and the name with every character but ASCII letters and
+    digits written as ``_XX`` per UTF-8 byte (``steel 2`` -> ``X_steel_202``). A plain name
+    has no ``_``, and the escapes decode one way, so two different names never share a set
+    name; beyond Abaqus's 80 characters the name is cut and ends in a hash of the whole."""
+    import hashlib
+
+    if name[:1].isascii() and name[:1].isalpha() and name.isascii() and name.isalnum():
+        out = name
+    else:
+        out = "X_" + "".join(
+            c if c.isascii() and c.isalnum() else "".join(f"_{b:02X}" for b in c.encode("utf-8"))
+            for c in name
+        )
+    if len(out) > _INP_NAME_LENGTH:
+        digest = hashlib.sha256(name.encode("utf-8", "surrogatepass")).hexdigest()[:16]
+        out = f"X_{out[: _INP_NAME_LENGTH - 21]}_H{digest}"
+    return out
 
 
 def _write_abaqus(mesh: Mesh, tmp: Path) -> None:
@@ -326,7 +371,8 @@ def _gmsh_regions(m, fmt: str) -> tuple[dict[str, Any], np.ndarray | None]:
     tag = np.concatenate(tags)
     if not all(int(x) in index for x in np.unique(tag)):
         return {}, None
-    return {"regions": [groups[t] for t in order]}, np.array([index[int(x)] for x in tag])
+    names = [msh_name_decoded(groups[t]) for t in order]
+    return {"regions": names}, np.array([index[int(x)] for x in tag])
 
 
 _FORMAT_NAMES = {"gmsh": "a Gmsh mesh", "vtu": "a VTK .vtu mesh", "abaqus": "an Abaqus mesh"}
