@@ -16,7 +16,6 @@ import os
 import pickle
 import random
 import sys
-import threading
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, replace
 from importlib import resources
@@ -24,21 +23,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from shapes import occ_file
 
-#: The keys of ``freemesh quality --json``, in order (CONTRACTS.md).
-QUALITY_KEYS = (
-    "quads",
-    "triangles",
-    "singularity",
-    "element_quality",
-    "min_angle_dev",
-    "max_angle_dev",
-    "scaled_jacobian",
-    "stretch",
-    "taper",
-    "non_convex_quads",
-    "min_scaled_jacobian",
-)
+from freemesh.assess.metrics import QUALITY_KEYS
+
 #: The keys that are means or minima over quads: null when the mesh has no quad.
 QUAD_MEANS = (
     "element_quality",
@@ -56,9 +44,6 @@ DEEP = 100_000  # nesting depth of the deeply nested JSON files
 ESC_NAME = "\x1b[2J\x1b[1;31mowned\x07\x9b"
 #: A region name that would end the PhysicalNames section of a Gmsh file written naively.
 MSH_INJECTION = 'evil"\n$EndPhysicalNames\n$Nodes\n'
-
-# Gmsh is a process-wide singleton and the cases are prepared in threads.
-_GMSH = threading.Lock()
 
 Check = Callable[[Any, Path], None]
 
@@ -252,18 +237,7 @@ def truncated(path: Path, fraction: float = 0.5) -> Path:
 def cad(path: Path, build: Callable[[Any], object]) -> Path:
     """Write the shapes that ``build(gmsh.model.occ)`` makes to ``path`` (STEP, IGES or BREP by
     extension)."""
-    import gmsh
-
-    with _GMSH:
-        gmsh.initialize(readConfigFiles=False, interruptible=False)
-        try:
-            gmsh.option.setNumber("General.Terminal", 0)
-            build(gmsh.model.occ)
-            gmsh.model.occ.synchronize()
-            gmsh.write(str(path))
-        finally:
-            gmsh.finalize()
-    return path
+    return occ_file(path, build)
 
 
 def cad_rectangle(path: Path, w: float = 4.0, h: float = 3.0) -> Path:

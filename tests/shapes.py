@@ -33,3 +33,22 @@ def square_with_hole(n: int = 8, hole: float = 0.25) -> tuple[np.ndarray, np.nda
     h = hole * n
     ring = grid_rectangle(round(h), round(h)) + (c - round(h) / 2)
     return outer, ring[::-1].copy()
+
+
+def occ_file(path, build):
+    """A CAD file (STEP, IGES or BREP by the extension of ``path``) of the shapes that
+    ``build(gmsh.model.occ)`` makes, written by Gmsh's OCC kernel; returns ``path``."""
+    import gmsh
+
+    from freemesh.io.gmsh_lock import GMSH_LOCK
+
+    with GMSH_LOCK:
+        gmsh.initialize(readConfigFiles=False, interruptible=False)
+        try:
+            gmsh.option.setNumber("General.Terminal", 0)
+            build(gmsh.model.occ)
+            gmsh.model.occ.synchronize()
+            gmsh.write(str(path))
+        finally:
+            gmsh.finalize()
+    return path

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from shapes import occ_file
 
 import freemesh.io.cad as cad
 import freemesh.io.dxf as dxf
@@ -173,24 +174,6 @@ def test_what_a_trusted_script_starts_is_stopped_with_it(tmp_path):
 # B. STEP through OCC
 
 
-def occ_step(path: Path, build) -> Path:
-    """A CAD file written by Gmsh's OCC kernel from ``build(occ)``."""
-    import gmsh
-
-    from freemesh.io.gmsh_lock import GMSH_LOCK
-
-    with GMSH_LOCK:
-        gmsh.initialize(readConfigFiles=False, interruptible=False)
-        try:
-            gmsh.option.setNumber("General.Terminal", 0)
-            build(gmsh.model.occ)
-            gmsh.model.occ.synchronize()
-            gmsh.write(str(path))
-        finally:
-            gmsh.finalize()
-    return path
-
-
 def test_gmsh_printing_never_reaches_the_terminal(tmp_path, capfd):
     garbage = write(tmp_path / "g.step", "ISO-10303-21;\nthis is not a step file\n")
     capfd.readouterr()
@@ -209,7 +192,7 @@ def test_a_part_of_too_many_faces_is_refused_after_a_quick_import(tmp_path, monk
             for j in range(2):
                 occ.addRectangle(i, j, 0, 1, 1)
 
-    step = occ_step(tmp_path / "g.step", grid)
+    step = occ_file(tmp_path / "g.step", grid)
     assert len(load_geometry(step, 0.25).parts) == 4
     monkeypatch.setattr(cad, "MAX_CAD_FACES", 3)
     refused(lambda: load_geometry(step, 0.25), "has 4 faces; at most 3 are read")
@@ -219,7 +202,7 @@ def test_a_part_of_too_many_faces_is_refused_after_a_quick_import(tmp_path, monk
 
 
 def test_a_thin_step_strip_is_refused_by_its_boundary(tmp_path):
-    strip = occ_step(tmp_path / "s.step", lambda occ: occ.addRectangle(0, 0, 0, 1e6, 1e-6))
+    strip = occ_file(tmp_path / "s.step", lambda occ: occ.addRectangle(0, 0, 0, 1e6, 1e-6))
     t0 = time.monotonic()
     # Area 1: 10^4 elements by area alone; its 2e8 boundary segments are what is refused.
     refused(lambda: load_geometry(strip, 0.01), "about 2e+08 elements", "more than 1,000,000")
@@ -227,7 +210,7 @@ def test_a_thin_step_strip_is_refused_by_its_boundary(tmp_path):
 
 
 def test_cad_limits_on_bytes_and_time(tmp_path, monkeypatch):
-    step = occ_step(tmp_path / "r.step", lambda occ: occ.addRectangle(0, 0, 0, 4, 3))
+    step = occ_file(tmp_path / "r.step", lambda occ: occ.addRectangle(0, 0, 0, 4, 3))
     refused(lambda: load_cad(step, 0.5, time_limit=0.01), "time limit for reading a CAD file")
     monkeypatch.setattr(cad, "MAX_CAD_BYTES", 100)
     refused(lambda: load_geometry(step, 0.5), "bytes; at most 100 are read")
@@ -522,5 +505,5 @@ def test_a_two_face_step_is_still_regions(tmp_path):
         occ.addRectangle(0, 0, 0, 2, 1)
         occ.addRectangle(2, 0, 0, 1, 1)
 
-    rs = load_geometry(occ_step(tmp_path / "t.step", two), 0.25)
+    rs = load_geometry(occ_file(tmp_path / "t.step", two), 0.25)
     assert isinstance(rs, RegionSet) and len(rs.parts) == 2 and abs(rs.area - 3.0) < 1e-9

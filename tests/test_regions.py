@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from shapes import occ_file
 
 import freemesh
 from freemesh.assess.metrics import mesh_quality
@@ -187,7 +188,7 @@ def _three_faces(path, overlap: bool = False):
         occ.cut([(2, plate)], [(2, disk)], removeTool=False)
         occ.addRectangle(50 if overlap else 60, 0, 0, 30, 20)
 
-    return _occ_file(path, build)
+    return occ_file(path, build)
 
 
 def test_step_faces_are_regions(tmp_path):
@@ -348,23 +349,6 @@ def test_halving_shares_midpoints_and_is_the_fallback(monkeypatch):
         meshing.mesh_geometry(rs, load_shipped_policy())
 
 
-def _occ_file(path, build):
-    import gmsh
-
-    from freemesh.io.gmsh_lock import GMSH_LOCK
-
-    with GMSH_LOCK:
-        gmsh.initialize(readConfigFiles=False, interruptible=False)
-        try:
-            gmsh.option.setNumber("General.Terminal", 0)
-            build(gmsh.model.occ)
-            gmsh.model.occ.synchronize()
-            gmsh.write(str(path))
-        finally:
-            gmsh.finalize()
-    return path
-
-
 def test_a_face_in_a_tilted_plane_is_meshed_in_its_own_axes(tmp_path, capsys):
     def tilted(occ):
         plate = occ.addRectangle(0, 0, 0, 40, 20)
@@ -373,7 +357,7 @@ def test_a_face_in_a_tilted_plane_is_meshed_in_its_own_axes(tmp_path, capsys):
         occ.rotate(occ.getEntities(2), 0, 0, 0, 1, 1, 0, 0.7)
         occ.translate(occ.getEntities(2), 3, -2, 5)
 
-    src = _occ_file(tmp_path / "tilted.step", tilted)
+    src = occ_file(tmp_path / "tilted.step", tilted)
     out = tmp_path / "t.json"
     assert main(["mesh", str(src), "--size", "2", "-o", str(out)]) == 0
     assert "plane's own axes" in capsys.readouterr().err
@@ -393,7 +377,7 @@ def test_non_planar_and_non_coplanar_faces_are_refused(tmp_path, capsys):
         occ.rotate([(2, 2)], 20, 0, 0, 0, 1, 0, 0.5)
 
     for build, words in ((cylinder, "not planar"), (folded, "not in one plane")):
-        src = _occ_file(tmp_path / f"{build.__name__}.step", build)
+        src = occ_file(tmp_path / f"{build.__name__}.step", build)
         out = tmp_path / "x.json"
         assert main(["mesh", str(src), "--size", "1", "-o", str(out)]) == 2
         err = capsys.readouterr().err
