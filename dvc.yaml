@@ -3,17 +3,38 @@
 # `python -m freemesh.pipeline.deps --write` (a test checks them).
 # params.yaml (composed from conf/ by `dvc exp run`, or as committed for `dvc repro`) provides
 # evolve_rounds (round -> predecessor folder) and final_round.
+#
+# Outputs: each stage's metrics.json (its few headline figures, freemesh.pipeline.headline) is
+# `cache: false`, committed to git with dvc.lock, so that every experiment's commit holds it
+# (`dvc exp show` and `dvc exp diff` read it there). Every other output is DVC-cached and
+# listed in the .gitignore of its folder, the summary.json beside each metrics.json (the rest
+# of the stage's figures) and the plots' tables included: a plain output with `cache: false`
+# would keep its stage out of DVC's run cache, which restores a stage already run with the
+# same code, data and parameters instead of running it again (the A2C of a second quick
+# experiment, or of `dvc exp run --temp`).
+#
+# The only plots are these two; the tables they read are plain outputs. `dvc plots show`
+# writes dvc_plots/index.html, which loads Vega from a CDN (a browser online draws it);
+# `freemesh plots -o DIR` draws the same figures offline (matplotlib PNGs).
 plots:
   # Fig. 25: elements per episode with eta_e above 0, 0.3, 0.5 and 0.7 during A2C training.
   - fig25_a2c_elements:
+      title: "Fig. 25: elements per A2C episode above four quality levels"
+      template: linear
       x: episode
+      x_label: A2C episode
       y:
         data/a2c/curve.csv: [elements_q0, elements_q03, elements_q05, elements_q07]
+      y_label: elements per episode
   # Table 6: total and valid elements meshed, and samples, per self-evolution round.
   - table6_rounds:
+      title: "Table 6: elements meshed, valid elements and samples per self-evolution round"
+      template: linear
       x: round
+      x_label: self-evolution round
       y:
         data/eval/rounds.csv: [total_elements, valid_elements, samples]
+      y_label: count
 stages:
   a2c_sampling:
     cmd: python -m freemesh.pipeline.stages.a2c_sampling --out data/a2c
@@ -40,8 +61,10 @@ stages:
       - src/freemesh/io/progress.py
       - src/freemesh/io/project_domains.py
       - src/freemesh/learn/a2c.py
+      - src/freemesh/learn/dense.py
       - src/freemesh/learn/env.py
       - src/freemesh/pipeline/config.py
+      - src/freemesh/pipeline/headline.py
       - src/freemesh/pipeline/stages/a2c_sampling.py
       - src/freemesh/pipeline/stages/common.py
       - domains
@@ -50,11 +73,10 @@ stages:
     outs:
       - data/a2c/episodes.npz
       - data/a2c/model.pt
+      - data/a2c/curve.csv
+      - data/a2c/summary.json
     metrics:
       - data/a2c/metrics.json:
-          cache: false
-    plots:
-      - data/a2c/curve.csv:
           cache: false
   experience_extraction:
     cmd: python -m freemesh.pipeline.stages.experience_extraction --episodes data/a2c/episodes.npz --out data/samples
@@ -76,6 +98,7 @@ stages:
       - src/freemesh/io/places.py
       - src/freemesh/learn/experience.py
       - src/freemesh/pipeline/config.py
+      - src/freemesh/pipeline/headline.py
       - src/freemesh/pipeline/stages/common.py
       - src/freemesh/pipeline/stages/experience_extraction.py
       - data/a2c/episodes.npz
@@ -84,6 +107,7 @@ stages:
     outs:
       - data/samples/samples.parquet
       - data/samples/episodes.csv
+      - data/samples/summary.json
     metrics:
       - data/samples/metrics.json:
           cache: false
@@ -107,8 +131,10 @@ stages:
       - src/freemesh/io/places.py
       - src/freemesh/io/policy_files.py
       - src/freemesh/io/progress.py
+      - src/freemesh/learn/dense.py
       - src/freemesh/learn/fnn.py
       - src/freemesh/pipeline/config.py
+      - src/freemesh/pipeline/headline.py
       - src/freemesh/pipeline/stages/common.py
       - src/freemesh/pipeline/stages/fnn_train.py
       - data/samples/samples.parquet
@@ -117,6 +143,7 @@ stages:
     outs:
       - data/fnn/policy.npz
       - data/fnn/history.csv
+      - data/fnn/summary.json
     metrics:
       - data/fnn/metrics.json:
           cache: false
@@ -149,11 +176,15 @@ stages:
         - src/freemesh/extraction/vertex_search.py
         - src/freemesh/extraction/worst_quads.py
         - src/freemesh/geom/compiled.py
+        - src/freemesh/geom/discretise.py
         - src/freemesh/geom/domain.py
         - src/freemesh/geom/generate.py
+        - src/freemesh/geom/local_size.py
         - src/freemesh/geom/mesh.py
         - src/freemesh/geom/planar.py
         - src/freemesh/geom/quality.py
+        - src/freemesh/geom/regions.py
+        - src/freemesh/geom/resample.py
         - src/freemesh/geom/ring_checks.py
         - src/freemesh/geom/sizefield.py
         - src/freemesh/io/domain_files.py
@@ -163,10 +194,12 @@ stages:
         - src/freemesh/io/policy_files.py
         - src/freemesh/io/progress.py
         - src/freemesh/io/project_domains.py
+        - src/freemesh/learn/dense.py
         - src/freemesh/learn/evolve.py
         - src/freemesh/learn/experience.py
         - src/freemesh/learn/fnn.py
         - src/freemesh/pipeline/config.py
+        - src/freemesh/pipeline/headline.py
         - src/freemesh/pipeline/stages/common.py
         - src/freemesh/pipeline/stages/evolve.py
         - ${item.prev}/policy.npz
@@ -180,6 +213,7 @@ stages:
       outs:
         - data/evolve/${key}/policy.npz
         - data/evolve/${key}/samples.parquet
+        - data/evolve/${key}/summary.json
       metrics:
         - data/evolve/${key}/metrics.json:
             cache: false
@@ -213,11 +247,15 @@ stages:
       - src/freemesh/extraction/vertex_search.py
       - src/freemesh/extraction/worst_quads.py
       - src/freemesh/geom/compiled.py
+      - src/freemesh/geom/discretise.py
       - src/freemesh/geom/domain.py
       - src/freemesh/geom/generate.py
+      - src/freemesh/geom/local_size.py
       - src/freemesh/geom/mesh.py
       - src/freemesh/geom/planar.py
       - src/freemesh/geom/quality.py
+      - src/freemesh/geom/regions.py
+      - src/freemesh/geom/resample.py
       - src/freemesh/geom/ring_checks.py
       - src/freemesh/geom/sizefield.py
       - src/freemesh/io/domain_files.py
@@ -228,6 +266,7 @@ stages:
       - src/freemesh/io/progress.py
       - src/freemesh/io/project_domains.py
       - src/freemesh/pipeline/config.py
+      - src/freemesh/pipeline/headline.py
       - src/freemesh/pipeline/rounds.py
       - src/freemesh/pipeline/stages/common.py
       - src/freemesh/pipeline/stages/evaluate.py
@@ -239,13 +278,11 @@ stages:
       - final_round
     outs:
       - data/eval/rows.csv
-      - data/eval/report.md:
-          cache: false
+      - data/eval/report.md
+      - data/eval/rounds.csv
+      - data/eval/summary.json
     metrics:
       - data/eval/metrics.json:
-          cache: false
-    plots:
-      - data/eval/rounds.csv:
           cache: false
   baselines:
     cmd: python -m freemesh.pipeline.stages.baselines --out data/baselines
@@ -254,10 +291,14 @@ stages:
       - src/freemesh/assess/metrics.py
       - src/freemesh/errors.py
       - src/freemesh/geom/compiled.py
+      - src/freemesh/geom/discretise.py
       - src/freemesh/geom/domain.py
+      - src/freemesh/geom/local_size.py
       - src/freemesh/geom/mesh.py
       - src/freemesh/geom/planar.py
       - src/freemesh/geom/quality.py
+      - src/freemesh/geom/regions.py
+      - src/freemesh/geom/resample.py
       - src/freemesh/geom/ring_checks.py
       - src/freemesh/io/domain_files.py
       - src/freemesh/io/files.py
@@ -266,6 +307,7 @@ stages:
       - src/freemesh/io/places.py
       - src/freemesh/io/project_domains.py
       - src/freemesh/pipeline/config.py
+      - src/freemesh/pipeline/headline.py
       - src/freemesh/pipeline/stages/baselines.py
       - src/freemesh/pipeline/stages/common.py
       - domains
@@ -274,6 +316,7 @@ stages:
     outs:
       - data/baselines/meshes
       - data/baselines/per_domain.json
+      - data/baselines/summary.json
     metrics:
       - data/baselines/metrics.json:
           cache: false

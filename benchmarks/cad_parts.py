@@ -2,7 +2,7 @@
 meshing the same CAD file at the same size with its own discretisation.
 
 The parts: the issue's plate (100 x 60, corners rounded r = 8, holes r = 10 at (30, 30) and
-r = 7 at (72, 30)) written as STEP by Gmsh's OCC kernel; a DXF part written by ezdxf (80 x 50,
+r = 7 at (72, 30)) written as STEP by Gmsh's OCC kernel; the DXF bracket of examples/ (80 x 50,
 its right side a bulge arc, a hole r = 8); and a STEP part of three faces, regions of one mesh
 (a 60 x 40 plate, the disk r = 10 filling its hole, a 30 x 20 tab on its right edge); or any
 STEP/IGES/BREP/DXF files given (Gmsh reads no DXF: its contours are handed to Gmsh as the same
@@ -35,6 +35,9 @@ from freemesh.geom.mesh import Mesh
 from freemesh.io.dxf import read_contours
 from freemesh.io.gmsh_lock import GMSH_LOCK
 
+#: The DXF part is the bracket of examples/ (an 80 x 50 outline with a bulge arc and a hole).
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
 
 def _occ_write(path: Path, build) -> Path:
     """A CAD file written by Gmsh's OCC kernel from ``build(occ)``."""
@@ -59,17 +62,6 @@ def write_plate(path: Path) -> Path:
         occ.cut([(2, plate)], holes)
 
     return _occ_write(path, build)
-
-
-def write_dxf_part(path: Path) -> Path:
-    import ezdxf
-
-    doc = ezdxf.new()
-    corners = [(0, 0, 0, 0, 0), (80, 0, 0, 0, 0.5), (80, 50, 0, 0, 0), (0, 50, 0, 0, 0)]
-    doc.modelspace().add_lwpolyline(corners, format="xyseb", close=True)
-    doc.modelspace().add_circle((30, 25), 8)
-    doc.saveas(path)
-    return path
 
 
 def write_three_faces(path: Path) -> Path:
@@ -163,7 +155,7 @@ def main() -> None:
     tmp = Path(tempfile.mkdtemp())
     parts = args.parts or [
         write_plate(tmp / "plate.step"),
-        write_dxf_part(tmp / "part.dxf"),
+        EXAMPLES / "bracket.dxf",
         write_three_faces(tmp / "three_faces.step"),
     ]
     freemesh.mesh(parts[0], size=max(args.size))  # compiled code loaded before the clock

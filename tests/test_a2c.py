@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import torch
 
 from freemesh.extraction.rules import Rule
 from freemesh.learn.a2c import A2CConfig, ActorCritic, load, log_prob, save, td_update, train
+from freemesh.learn.dense import SGD
 
 PENTAGON = Path(__file__).resolve().parents[1] / "domains" / "pentagon.json"
 
@@ -19,13 +19,13 @@ def constant_net(b_v: float, b_mu, rule_head: bool = False, b_rule=None) -> Acto
     """All weights and the hidden biases zero: the hidden layer outputs 0 for every state, so
     ``V(s) = b_v``, ``mu(s) = b_mu`` (and the rule logits ``b_rule``) whatever ``s`` is."""
     model = ActorCritic(hidden=8, rule_head=rule_head)
-    with torch.no_grad():
-        for p in model.parameters():
-            p.zero_()
-        model.critic.bias.fill_(b_v)
-        model.actor.bias.copy_(torch.tensor(b_mu))
-        if rule_head:
-            model.rule.bias.copy_(torch.tensor(b_rule))
+    for p in model.parameters():
+        p[...] = 0.0
+    state = model.state_dict()
+    state["critic.bias"][...] = b_v
+    state["actor.bias"][...] = b_mu
+    if rule_head:
+        state["rule.bias"][...] = b_rule
     return model
 
 
@@ -35,9 +35,8 @@ def states(seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
 
 
 def current_log_prob(model, s, a_raw, rule, std) -> float:
-    with torch.no_grad():
-        mu, _, logits = model(torch.from_numpy(s))
-        return float(log_prob(mu, logits, torch.tensor(a_raw), rule, std))
+    mu, _, logits = model(s)
+    return log_prob(mu, logits, a_raw, rule, std)[0]
 
 
 @pytest.mark.parametrize(
@@ -47,7 +46,7 @@ def test_td_update_by_hand(r, done):
     b_v, b_mu, std, gamma, lr = 0.3, [0.2, -0.4], 0.5, 0.99, 0.1
     a_raw = np.array([1.1, 0.35], np.float32)
     model = constant_net(b_v, b_mu)
-    optimizer = torch.optim.SGD(model.parameters(), lr=lr)
+    optimizer = SGD(model.parameters(), lr=lr)
     s, s_next = states()
     logp_before = current_log_prob(model, s, a_raw, None, std)
 
@@ -59,15 +58,16 @@ def test_td_update_by_hand(r, done):
     assert out["critic_loss"] == pytest.approx(0.5 * td_error**2, abs=1e-6)
     # Critic: d(0.5 td^2)/d b_v = td * d td/d b_v = -td (V(s') is a constant target), so SGD
     # moves b_v by +lr * td (eq. 11).
-    assert model.critic.bias.item() == pytest.approx(b_v + lr * td_error, abs=1e-6)
+    state = model.state_dict()
+    assert state["critic.bias"][0] == pytest.approx(b_v + lr * td_error, abs=1e-6)
     # Actor: d(-td * log N(a; mu, std))/d mu = -td * (a - mu) / std^2, so mu moves by
     # +lr * td * (a - mu) / std^2 per coordinate (eq. 10).
     expected_mu = np.array(b_mu) + lr * td_error * (a_raw - np.array(b_mu)) / std**2
-    np.testing.assert_allclose(model.actor.bias.detach().numpy(), expected_mu, atol=1e-6)
+    np.testing.assert_allclose(state["actor.bias"], expected_mu, atol=1e-6)
     # Every weight and hidden bias gets zero gradient: the hidden layer's output is 0.
-    for name, p in model.named_parameters():
+    for name, p in state.items():
         if name not in ("critic.bias", "actor.bias"):
-            assert torch.count_nonzero(p) == 0, name
+            assert np.count_nonzero(p) == 0, name
     # The reported log-prob is the Normal(mu, std) density of the unclipped action.
     z = (a_raw - np.array(b_mu)) / std
     expected_logp = float(np.sum(-0.5 * z**2 - math.log(std) - 0.5 * math.log(2 * math.pi)))
@@ -85,30 +85,30 @@ def test_td_update_with_the_rule_head_by_hand():
     probs = np.exp(b_rule) / np.sum(np.exp(b_rule))
     for rule, moves_point in ((Rule.ADD_TWO, True), (Rule.CLOSE_RIGHT, False)):
         model = constant_net(b_v, b_mu, rule_head=True, b_rule=b_rule)
-        optimizer = torch.optim.SGD(model.parameters(), lr=lr)
+        optimizer = SGD(model.parameters(), lr=lr)
         before = current_log_prob(model, s, a_raw, int(rule), std)
         out = td_update(model, optimizer, s, a_raw, int(rule), 0.7, s_next, False, gamma, std)
         td_error = 0.7 + gamma * b_v - b_v
         assert out["td_error"] == pytest.approx(td_error, abs=1e-6)
         # d log softmax(b)[k] / d b = onehot(k) - softmax(b).
         expected = np.array(b_rule) + lr * td_error * (np.eye(4)[int(rule)] - probs)
-        np.testing.assert_allclose(model.rule.bias.detach().numpy(), expected, atol=1e-6)
+        np.testing.assert_allclose(model.state_dict()["rule.bias"], expected, atol=1e-6)
         # Rules 1 and 2 ignore the point: its log-density is not in log pi, the means stay.
-        mu = model.actor.bias.detach().numpy()
+        mu = model.state_dict()["actor.bias"]
         if moves_point:
             np.testing.assert_allclose(mu, np.array(b_mu) + lr * td_error * (a_raw - b_mu))
         else:
-            np.testing.assert_array_equal(mu, np.array(b_mu, np.float32))
+            np.testing.assert_array_equal(mu, np.array(b_mu))
         assert current_log_prob(model, s, a_raw, int(rule), std) > before  # td_error > 0
 
 
 def test_network_shape():
     model = ActorCritic()
-    assert model.shared.in_features == 16 and model.shared.out_features == 128
-    mu, v, logits = model(torch.zeros(5, 16))
+    assert model.state_dict()["shared.weight"].shape == (128, 16)  # torch's (outputs, inputs)
+    mu, v, logits = model(np.zeros((5, 16)))
     assert mu.shape == (5, 2) and v.shape == (5,) and logits is None
-    _, _, logits = ActorCritic(rule_head=True)(torch.zeros(5, 16))
-    assert logits.shape == (5, 4)
+    mu, v, logits = ActorCritic(rule_head=True)(np.zeros(16))
+    assert mu.shape == (2,) and v.shape == () and logits.shape == (4,)
 
 
 def test_paper_defaults():
@@ -139,14 +139,15 @@ def short_run():
 def test_short_training_run_has_golden_numbers(short_run):
     _, (_, records) = short_run
     assert len(records) == 30
-    # Measured with torch 2.13 (CPU), seed 0, rules.DEFAULT_TOLERANCES of min_junction_deg 20 and
-    # min_area_ratio 0.05: pinned so that changes to the environment, the validity tests, the
-    # reward or the update show up (re-measure after a deliberate change).
-    assert [r["elements"] for r in records[:10]] == [7, 7, 5, 11, 10, 14, 15, 31, 21, 17]
-    assert [r["elements_q07"] for r in records[:10]] == [4, 3, 0, 4, 5, 9, 9, 15, 12, 11]
+    # Measured with the float64 numpy network of freemesh.learn.dense (the same on every CPU),
+    # seed 0, rules.DEFAULT_TOLERANCES of min_junction_deg 20 and min_area_ratio 0.05: pinned so
+    # that changes to the environment, the validity tests, the reward or the update show up
+    # (re-measure after a deliberate change).
+    assert [r["elements"] for r in records[:10]] == [5, 10, 5, 15, 6, 10, 16, 6, 21, 14]
+    assert [r["elements_q07"] for r in records[:10]] == [5, 8, 2, 4, 3, 6, 11, 3, 8, 7]
     np.testing.assert_allclose(
         [r["return"] for r in records[:5]],
-        [0.631856, 0.241917, -1.859958, 3.950395, 2.968489],
+        [-0.970379, 3.532673, -1.860023, 7.281481, -0.611473],
         atol=1e-4,
     )
     for r in records:
@@ -169,7 +170,7 @@ def test_same_seed_gives_identical_records(short_run):
         np.testing.assert_array_equal(a["quads"], b["quads"])
         np.testing.assert_array_equal(a["qualities"], b["qualities"])
     for p, q in zip(model.parameters(), model2.parameters(), strict=True):
-        assert torch.equal(p, q)
+        np.testing.assert_array_equal(p, q)
     _, other = train(PENTAGON, A2CConfig(episodes=3, max_steps=60, seed=1, rule_head=False))
     assert _strip(other) != _strip(records[:3])
 
@@ -177,17 +178,19 @@ def test_same_seed_gives_identical_records(short_run):
 def test_rule_head_run_and_keep_meshes_off():
     cfg = A2CConfig(episodes=5, max_steps=40, seed=3, rule_head=True, keep_meshes=False)
     model, records = train(PENTAGON, cfg)
-    assert model.rule is not None and len(records) == 5
+    assert model.rule_head and "rule.weight" in model.state_dict() and len(records) == 5
     assert "nodes" not in records[0]
     assert all(r["steps"] == 40 for r in records)
     assert sum(r["elements"] for r in records) > 0
 
 
 def test_save_and_load_round_trip(tmp_path):
-    torch.manual_seed(0)
-    model = ActorCritic(hidden=32, rule_head=True)
+    model = ActorCritic(hidden=32, rule_head=True, seed=5)
     save(model, tmp_path / "new" / "a2c.pt", A2CConfig(hidden=32, rule_head=True))
     again = load(tmp_path / "new" / "a2c.pt")
-    x = torch.randn(3, 16)
+    x = np.random.default_rng(0).normal(size=(3, 16))
     for u, v in zip(model(x), again(x), strict=True):
-        assert torch.equal(u, v)
+        np.testing.assert_array_equal(u, v)
+    # the same network gives the same bytes (torch names its records after the file otherwise)
+    save(model, tmp_path / "again.pt", A2CConfig(hidden=32, rule_head=True))
+    assert (tmp_path / "again.pt").read_bytes() == (tmp_path / "new" / "a2c.pt").read_bytes()

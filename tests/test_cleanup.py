@@ -189,12 +189,12 @@ def test_clean_up_keeps_every_invariant_on_random_split_grids(case):
     [
         # singularity and cost before, then after, on one pass of the shipped policy
         # (they change when a new policy ships: its meshes are what the clean-up is given)
-        ("bracket", (10, 32, 8, 20)),
-        ("plate_hole", (17, 45, 6, 12)),
-        ("pentagon", (5, 14, 5, 10)),
+        ("bracket", (11, 32, 6, 16)),
+        ("plate_hole", (21, 61, 7, 20)),
+        ("pentagon", (7, 14, 3, 6)),
         ("bottleneck", (0, 0, 0, 0)),
-        ("wedge", (2, 8, 2, 4)),
-        ("uneven", (11, 25, 4, 8)),
+        ("wedge", (4, 8, 2, 4)),
+        ("uneven", (9, 24, 5, 12)),
     ],
 )
 def test_golden_counts_with_the_shipped_policy(name, golden):
@@ -206,9 +206,9 @@ def test_golden_counts_with_the_shipped_policy(name, golden):
     print(name, got, out.meta["cleanup"])
     assert got == golden
     q_raw, q_out = mesh_quality(raw), mesh_quality(out)
-    # The pentagon (issue-10 policy): the clean-up lowers its valence cost 14 -> 10 at 0.0103 of
-    # element quality (0.9421 -> 0.9317), just over the general allowance.
-    allowed = 0.011 if name == "pentagon" else 0.01
+    # The pentagon (issue-18 policy): the clean-up lowers its valence cost 14 -> 6 (7 irregular
+    # nodes -> 3) at 0.0128 of element quality (0.9388 -> 0.9260), over the general allowance.
+    allowed = 0.013 if name == "pentagon" else 0.01
     assert q_out["element_quality"] >= q_raw["element_quality"] - allowed
     again = clean_up(raw)
     np.testing.assert_array_equal(again.quads, out.quads)

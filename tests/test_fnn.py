@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import torch
 from test_experience import grid_mesh
 
 from freemesh.errors import PolicyError
 from freemesh.extraction.policy import GeometricPolicy, MLPPolicy
 from freemesh.extraction.rules import Rule
 from freemesh.extraction.state import STATE_COLUMNS
+from freemesh.learn import dense
 from freemesh.learn.experience import ExtractionConfig, extract_samples
 from freemesh.learn.fnn import (
     FNNConfig,
@@ -58,19 +58,18 @@ def test_held_out_split_keeps_elements_whole(samples):
     assert 0 < held.mean() < 0.5
 
 
-def test_numpy_export_matches_torch():
-    torch.manual_seed(1)
-    net = build_network((8, 4), 6)
+def test_numpy_export_matches_the_training_network():
+    layers = build_network((8, 4), 6, seed=1)
     mean, std = np.zeros(16), np.ones(16)
-    policy = export(net, "classify", 4, mean, std, meta={})
+    policy = export(layers, "classify", 4, mean, std, meta={})
     x = np.random.default_rng(0).normal(size=(5, 16))
-    with torch.no_grad():
-        expected = net(torch.from_numpy(x).float()).numpy()
+    expected = dense.forward(layers, x.astype(np.float32))[-1]
     np.testing.assert_allclose([policy.forward(r) for r in x], expected, rtol=1e-5, atol=1e-6)
-    # and back: a torch network holding the policy's weights computes the same
-    with torch.no_grad():
-        again = network_from(policy)(torch.from_numpy(x).float()).numpy()
-    np.testing.assert_allclose(again, expected, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(policy.forward(x), expected, rtol=1e-5, atol=1e-6)
+    # and back: layers holding the policy's weights are the trained ones
+    for (w, b), (w2, b2) in zip(layers, network_from(policy), strict=True):
+        np.testing.assert_array_equal(w, w2)
+        np.testing.assert_array_equal(b, b2)
 
 
 def test_training_can_continue_from_a_policy(samples):

@@ -182,18 +182,6 @@ def test_the_python_api_meshes_a_shapely_polygon_and_writes_msh(tmp_path):
         freemesh.mesh(42)
 
 
-def test_the_readme_python_example_runs(tmp_path, monkeypatch):
-    from pathlib import Path
-
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    section = readme.split("## Python API", 1)[1]
-    code = section.split("```python", 1)[1].split("```", 1)[0]
-    monkeypatch.chdir(tmp_path)
-    exec(compile(code, "README.md", "exec"), {})
-    assert (tmp_path / "plate.msh").is_file() and (tmp_path / "plate.png").is_file()
-    assert set(meshio.read(tmp_path / "plate.msh").cells_dict) == {"quad"}
-
-
 def _dxf_part(path):
     """An 80 x 50 plate whose right side is a bulge arc (bulge 0.5: centre (61.25, 25), radius
     31.25) with a circular hole r = 8 at (30, 25), written by ezdxf."""

@@ -84,4 +84,6 @@ def test_every_compiled_function_is_a_stamped_kernel():
             compiled.add(path.relative_to(PACKAGE).as_posix())
         # inline helpers are compiled into their callers; cached ones must be kernels
         assert "cache=True" not in text, path
-    assert compiled == set(KERNEL_FILES)
+    # freemesh.learn.dense calls no other file's compiled code: numba's own per-file cache
+    # (tests/test_determinism.py checks it), outside the meshing kernels' stamp
+    assert compiled == set(KERNEL_FILES) | {"learn/dense.py"}

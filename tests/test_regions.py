@@ -146,7 +146,9 @@ def test_a_dict_of_shapely_polygons_with_an_inclusion():
     plate = Polygon([(0, 0), (60, 0), (60, 40), (0, 40)]).difference(disk)
     tab = Polygon([(60, 5), (80, 5), (80, 25), (60, 25)])
     polygons = {"plate": plate, "insert": disk, "tab": tab}
-    mesh = freemesh.mesh(polygons, size=2.5)
+    # Every given point kept, so that the quads tile each region exactly (resampled, the
+    # disk's chords would cut its bends: tests/test_sizing.py, tests/test_borders.py).
+    mesh = freemesh.mesh(polygons, size=2.5, keep_points=True)
     _check_regions(mesh, polygons)
     assert [p["region"] for p in mesh.meta["parts"]] == ["plate", "insert", "tab"]
 
@@ -295,7 +297,8 @@ def _split_polygon(draw):
 @given(_split_polygon())
 def test_random_polygons_cut_into_regions_mesh_conforming(case):
     polygons, size = case
-    mesh = freemesh.mesh(polygons, size=size)
+    # Every given point kept: the quads tile each region exactly (resampling cuts bends).
+    mesh = freemesh.mesh(polygons, size=size, keep_points=True)
     _check_regions(mesh, polygons)
 
 

@@ -155,3 +155,191 @@ def test_the_dashboard_address_opens_the_runs_table(tmp_path, monkeypatch):
     url = dashboard_url(5001)
     assert url.startswith("http://127.0.0.1:5001/#/experiments/")
     assert url.endswith("/runs?workflowType=machine_learning")
+
+
+def test_a_pipeline_run_spans_its_stages(tmp_path, monkeypatch):
+    uri = f"sqlite:///{tmp_path / 'm.db'}"
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", uri)
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "params.yaml").write_text("profile: quick\n")
+    client = mlflow.tracking.MlflowClient(uri)
+    with StageRun("a2c_sampling") as first:
+        time.sleep(0.3)
+        # While a stage runs, so does its pipeline.
+        assert client.get_run(first.parent_id).info.status == "RUNNING"
+    with StageRun("fnn_train") as second:
+        time.sleep(0.3)
+    parent = client.get_run(first.parent_id).info
+    stages = [client.get_run(r.run_id).info for r in (first, second)]
+    assert second.parent_id == first.parent_id
+    assert parent.start_time <= min(s.start_time for s in stages)
+    assert parent.end_time >= max(s.end_time for s in stages)
+    assert parent.end_time - parent.start_time >= 600  # ms: both stages, not a moment
+    assert parent.status == "FINISHED"
+
+
+def test_artifacts_of_a_local_store_stay_beside_it(tmp_path, monkeypatch):
+    # `dvc exp run --temp` runs in a copy DVC deletes: MLflow's default ./mlruns would go too.
+    from freemesh.pipeline.tracking import artifact_location
+
+    db = tmp_path / "store" / "m.db"
+    db.parent.mkdir()
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{db}")
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    (work / "params.yaml").write_text("profile: quick\n")
+    (work / "report.md").write_text("# report\n")
+    with StageRun("evaluate") as run:
+        run.log_artifact(work / "report.md")
+    assert (tmp_path / "store" / "mlruns").is_dir() and not (work / "mlruns").exists()
+    assert list((tmp_path / "store" / "mlruns").rglob("report.md"))
+    assert artifact_location("http://host:5000") is None
+
+
+# --- the dashboard, with a stand-in for `mlflow ui` (which takes 10-60 s to answer)
+
+FAKE_SERVER = textwrap.dedent(
+    """
+    import http.server, os, subprocess, sys, time
+
+    port, delay, pids = int(sys.argv[1]), sys.argv[2], sys.argv[3]
+    # A worker process of its own, as `mlflow ui` starts uvicorn and job runners.
+    worker = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(600)"])
+    with open(pids, "w") as f:
+        f.write(f"{os.getpid()} {worker.pid}")
+    if delay == "fail":
+        sys.exit(3)
+    time.sleep(float(delay))
+
+    class Handler(http.server.BaseHTTPRequestHandler):
+        def do_GET(self):
+            self.send_response(200)
+            self.end_headers()
+            self.wfile.write(b"ok")
+
+        def log_message(self, *args):
+            pass
+
+    server = http.server.HTTPServer(("127.0.0.1", port), Handler)
+    open(pids + ".listening", "w").close()
+    server.serve_forever()
+    """
+)
+DASHBOARD = textwrap.dedent(
+    """
+    import sys
+    from freemesh.pipeline import tracking
+
+    fake, delay, pids, port, timeout = sys.argv[1:6]
+    tracking.server_command = lambda uri, p: [sys.executable, fake, str(p), delay, pids]
+    sys.exit(tracking.main(["--port", port, "--timeout", timeout]))
+    """
+)
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _running(pid: int) -> bool:
+    """Alive and not a zombie (an orphan's exit status may wait for a lazy init)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def _dashboard(tmp_path, delay: str, timeout: float = 30.0):
+    (tmp_path / "fake.py").write_text(FAKE_SERVER)
+    port = _free_port()
+    pids = tmp_path / "pids"
+    env = dict(os.environ, MLFLOW_TRACKING_URI=f"sqlite:///{tmp_path / 'm.db'}")
+    args = [str(tmp_path / "fake.py"), delay, str(pids), str(port), str(timeout)]
+    proc = subprocess.Popen(
+        [sys.executable, "-c", DASHBOARD, *args],
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    return proc, port, pids
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads /proc")
+@pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP])
+def test_the_dashboard_prints_its_address_once_it_answers_and_stops_all_of_it(tmp_path, stop):
+    from freemesh.pipeline.tracking import answers
+
+    proc, port, pids = _dashboard(tmp_path, delay="2")
+    try:
+        lines = []
+        for line in proc.stdout:
+            lines.append(line)
+            if line.startswith("open:"):
+                # printed only once the (slow) server listens, and it answers
+                assert (tmp_path / "pids.listening").exists()
+                assert answers(f"http://127.0.0.1:{port}/")
+                break
+        assert lines and lines[-1].startswith(f"open: http://127.0.0.1:{port}/#/experiments/")
+        server, worker = map(int, pids.read_text().split())
+        assert _running(server) and _running(worker)
+        proc.send_signal(stop)
+        assert proc.wait(timeout=30) == 128 + stop
+    finally:
+        proc.kill()
+        proc.wait()
+    # the server and the worker it started are gone; nothing answers on the port
+    deadline = time.monotonic() + 5
+    while (_running(server) or _running(worker)) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _running(server) and not _running(worker)
+    assert not answers(f"http://127.0.0.1:{port}/", timeout=1)
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads /proc")
+@pytest.mark.parametrize(
+    ("delay", "timeout", "message"),
+    [("60", 3.0, "did not answer on port"), ("fail", 30.0, "ended (status 3) before it answered")],
+)
+def test_a_dashboard_that_does_not_answer_is_one_error_line(tmp_path, delay, timeout, message):
+    proc, port, pids = _dashboard(tmp_path, delay=delay, timeout=timeout)
+    try:
+        out, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 1
+    assert "open:" not in out
+    # one error line (a new store adds MLflow's own INFO lines about creating its tables)
+    (line,) = [ln for ln in err.splitlines() if ln.startswith("error:")]
+    assert line == err.strip().splitlines()[-1]
+    assert line.startswith("error: mlflow ui ") and message in line
+    for pid in map(int, pids.read_text().split()):
+        assert not _running(pid)
+
+
+def test_the_dashboard_refuses_a_port_in_use(tmp_path):
+    import socket
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        env = dict(os.environ, MLFLOW_TRACKING_URI=f"sqlite:///{tmp_path / 'm.db'}")
+        proc = subprocess.run(
+            [sys.executable, "-m", "freemesh.pipeline.tracking", "--port", str(port)],
+            cwd=tmp_path,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+    assert proc.returncode == 1
+    assert proc.stderr.strip() == f"error: port {port} is in use (a dashboard running? --port N)"
+    assert not (tmp_path / "m.db").exists()  # refused before anything was made

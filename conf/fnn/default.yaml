@@ -12,5 +12,6 @@ val_fraction: 0.15
 # weight of the point's squared error against the type loss
 point_weight: 1.0
 seed: 0
-# torch threads (these machines have two cores)
+# Threads of the training kernels (these machines have two cores); speed only, the
+# policy is the same with any number.
 threads: 2

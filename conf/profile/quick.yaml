@@ -23,7 +23,7 @@ evaluate:
   domains: [domains/val_kite.json]
   paper_domains: false
   baselines: [delquad]
-  pictures: false
+  pictures: true  # one domain: six meshes (FreeMesh and Gmsh), a few seconds
 baselines:
   domains: [domains/pentagon.json]
 evolve_rounds:

@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from freemesh.errors import DomainError
-from freemesh.geom.discretise import Sizing
+from freemesh.geom.discretise import Sizing, Snapping
 from freemesh.geom.domain import Domain
 from freemesh.geom.mesh import Mesh as _Mesh
 from freemesh.geom.regions import RegionSet
@@ -65,24 +65,32 @@ def mesh(
     model: str | Path | None = None,
     size_min: float | None = None,
     size_max: float | None = None,
+    feature_angle: float | None = None,
+    keep_points: bool = False,
+    snap: float | None = None,
     trust_script: bool = False,
 ) -> Mesh:
     """Mesh ``geometry`` with all quads (module docstring); ``size`` discretises its boundary at
-    about that size first (needed for CAD files), ``size_min`` / ``size_max`` bound it on curved
-    CAD and DXF boundaries (:class:`freemesh.geom.discretise.Sizing`), ``model`` names a
-    policy file (default: the shipped one); ``trust_script`` lets a ``.geo`` script run (in a
-    child process with limits)."""
+    about that size first (needed for CAD files): a polygon's outline is resampled along its
+    own path, only the points where it turns by more than ``feature_angle`` degrees (default
+    30) or where regions meet kept as nodes, or every given point with ``keep_points``;
+    ``size_min`` / ``size_max`` bound the segments (:class:`freemesh.geom.discretise.Sizing`).
+    ``snap`` is the tolerance, relative to the extent (default 1e-6), within which regions'
+    points and edges are snapped together. ``model`` names a policy file (default: the shipped
+    one); ``trust_script`` lets a ``.geo`` script run (in a child process with limits)."""
     from freemesh.extraction.mesher import MesherConfig
     from freemesh.extraction.policy import MLPPolicy, load_shipped_policy
     from freemesh.extraction.regions import mesh_geometry
+    from freemesh.geom.kernel_cache import compile_announced
 
-    if size is None and (size_min is not None or size_max is not None):
-        raise DomainError("size_min and size_max need a size")
     domain = as_domain(
-        geometry, size if size is None else Sizing(size, size_min, size_max), trust_script
+        geometry,
+        sizing_of(size, size_min, size_max, feature_angle, keep_points, snap),
+        trust_script,
     )
     policy = MLPPolicy.load(model) if model is not None else load_shipped_policy()
-    out = mesh_geometry(domain, policy, MesherConfig(cleanup=cleanup), seed=seed)
+    with compile_announced():
+        out = mesh_geometry(domain, policy, MesherConfig(cleanup=cleanup), seed=seed)
     return Mesh(
         nodes=out.nodes,
         quads=out.quads,
@@ -92,13 +100,38 @@ def mesh(
     )
 
 
+def sizing_of(
+    size: float | None,
+    size_min: float | None = None,
+    size_max: float | None = None,
+    feature_angle: float | None = None,
+    keep_points: bool = False,
+    snap: float | None = None,
+) -> Sizing | Snapping | None:
+    """The keywords of :func:`mesh` as what the loaders take (checked there): a
+    :class:`~freemesh.geom.discretise.Sizing`, a bare
+    :class:`~freemesh.geom.discretise.Snapping` for ``snap`` alone, or None."""
+    extra = {"snap": snap} if snap is not None else {}
+    if size is None:
+        given = [k for k, v in (("size_min", size_min), ("size_max", size_max),
+                                ("feature_angle", feature_angle)) if v is not None]  # fmt: skip
+        given += ["keep_points"] if keep_points else []
+        if given:
+            raise DomainError(f"{' and '.join(given)} need a size")
+        return Snapping(**extra) if extra else None
+    if feature_angle is not None:
+        extra["feature_angle"] = feature_angle
+    return Sizing(size, size_min, size_max, keep_points=keep_points, **extra)
+
+
 def as_domain(
-    geometry: Any, size: float | Sizing | None = None, trust_script: bool = False
+    geometry: Any, size: float | Sizing | Snapping | None = None, trust_script: bool = False
 ) -> Domain | RegionSet:
     """The :class:`Domain` (or :class:`RegionSet`, for several polygons) of any geometry the
     API takes."""
     from freemesh.io.geometry_files import (
         checked_sizing,
+        checked_snap,
         load_geometry,
         polygon_domain,
         shapely_geometry,
@@ -106,13 +139,15 @@ def as_domain(
 
     if isinstance(geometry, str | Path):
         return load_geometry(geometry, size, trust_script=trust_script)
+    snap = checked_snap(size)
     h = checked_sizing(size)
     if isinstance(geometry, dict) and geometry:
         regions = [(str(k), _shapely_polygons(g)) for k, g in geometry.items()]
-        return shapely_geometry(regions, "regions", h, "split")
+        return shapely_geometry(regions, "regions", h, "split", snap)
     kind = type(geometry).__name__
     if kind in ("Polygon", "MultiPolygon"):
-        return shapely_geometry([("polygon", _shapely_polygons(geometry))], "polygon", h, "split")
+        polygons = [("polygon", _shapely_polygons(geometry))]
+        return shapely_geometry(polygons, "polygon", h, "split", snap)
     if isinstance(geometry, list | tuple) and geometry:
         try:
             rings = [[[float(x), float(y)] for x, y in ring] for ring in geometry]

@@ -11,6 +11,7 @@ temporary file of the output it was writing.
 
 from __future__ import annotations
 
+import contextlib
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -34,13 +35,15 @@ class Job:
     trust_script: bool = False
 
 
-def mesh_one(job: Job) -> tuple[bool, str]:
-    """Mesh one input: (succeeded, the line to print)."""
+def mesh_one(job: Job, announce: bool = False) -> tuple[bool, str]:
+    """Mesh one input: (succeeded, the line to print); ``announce``: say so on standard error
+    when the kernels compile first (:func:`freemesh.geom.kernel_cache.compile_announced`)."""
     import time
 
     from freemesh.extraction.mesher import MesherConfig
     from freemesh.extraction.policy import MLPPolicy, load_shipped_policy
     from freemesh.extraction.regions import mesh_geometry
+    from freemesh.geom.kernel_cache import compile_announced
     from freemesh.io.geometry_files import load_geometry
     from freemesh.io.mesh_files import write_mesh
 
@@ -51,7 +54,8 @@ def mesh_one(job: Job) -> tuple[bool, str]:
         domain = load_geometry(
             job.source, job.size, odd_boundary=job.odd_boundary, trust_script=job.trust_script
         )
-        mesh = mesh_geometry(domain, policy, MesherConfig(cleanup=job.cleanup), seed=job.seed)
+        with compile_announced() if announce else contextlib.nullcontext():
+            mesh = mesh_geometry(domain, policy, MesherConfig(cleanup=job.cleanup), seed=job.seed)
         write_mesh(mesh, job.target)
     except FreeMeshError as exc:
         prefix = "meshing failed: " if isinstance(exc, MeshingError) else ""
@@ -71,7 +75,17 @@ def run(jobs: list[Job], workers: int = 1, quiet: bool = False) -> int:
     """Mesh every job; 0 when all succeeded, 1 when any failed."""
     from tqdm import tqdm
 
-    bar = tqdm(total=len(jobs), unit="input", file=sys.stderr,
+    from freemesh.geom.kernel_cache import compiled_already
+
+    total = len(jobs)
+    if not compiled_already() and jobs:
+        # The first input compiles the kernels (with its note) before any worker starts, so
+        # that the workers load them instead of compiling them side by side.
+        first = mesh_one(jobs[0], announce=True)
+        jobs = jobs[1:]
+    else:
+        first = None
+    bar = tqdm(total=total, unit="input", file=sys.stderr,
                disable=quiet or not sys.stderr.isatty())  # fmt: skip
     failed = 0
 
@@ -83,6 +97,8 @@ def run(jobs: list[Job], workers: int = 1, quiet: bool = False) -> int:
         bar.update(1)
 
     try:
+        if first is not None:
+            report(first)
         if workers > 1 and len(jobs) > 1:
             pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs)))
             try:

@@ -93,11 +93,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--odd-boundary", choices=["split", "error"], default="split")
     p.set_defaults(run=cmd_check)
 
-    p = sub.add_parser("baseline", help="mesh a domain with Gmsh (Blossom, DelQuad, full-quad)")
+    p = sub.add_parser(
+        "baseline", help="mesh a domain with Gmsh (Blossom, DelQuad, all-quad DelQuad)"
+    )
     p.add_argument("domain", type=Path)
     p.add_argument("--method", choices=["blossom", "delquad", "fullquad"], required=True)
     p.add_argument("-o", "--output", type=Path, required=True)
     p.add_argument("--seed", type=int, default=0)
+    _size_arguments(p)
+    _trust_argument(p)
     p.set_defaults(run=cmd_baseline)
 
     p = sub.add_parser("quality", help="the seven mesh metrics of the paper (Table 4)")
@@ -109,6 +113,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("mesh", type=Path)
     p.add_argument("-o", "--output", type=Path, required=True)
     p.set_defaults(run=cmd_plot)
+
+    p = sub.add_parser(
+        "plots", help="Fig. 25 and Table 6 as PNGs from the pipeline's data files (offline)"
+    )
+    p.add_argument(
+        "--data", type=Path, default=Path("data"), help="the pipeline's data folder (default data)"
+    )
+    p.add_argument("-o", "--output", type=Path, required=True, help="the folder for the PNGs")
+    p.add_argument(
+        "--window", type=int, default=100, help="episodes of Fig. 25's running mean (default 100)"
+    )
+    p.set_defaults(run=cmd_plots)
     return parser
 
 
@@ -127,6 +143,27 @@ def _size_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--size-max", type=float, default=None, help="largest segment anywhere (default: the size)"
+    )
+    p.add_argument(
+        "--feature-angle",
+        type=float,
+        default=None,
+        metavar="DEG",
+        help="with --size, a polygon's point stays a node where its outline turns by more "
+        "than this (default 30); the outline is resampled along its path between them",
+    )
+    p.add_argument(
+        "--keep-points",
+        action="store_true",
+        help="with --size, keep every given point of a polygon as a node",
+    )
+    p.add_argument(
+        "--snap",
+        type=float,
+        default=None,
+        metavar="TOL",
+        help="snap regions' points and edges closer than TOL times the extent together "
+        "(default 1e-6)",
     )
 
 
@@ -272,10 +309,29 @@ def cmd_check(args: argparse.Namespace) -> int:
             region = printable(geometry.names[geometry.part_region[k]])
             print(f"part {k + 1}, region '{region}':")
             _summary(part)
-        return 0
-    print(f"domain '{printable(geometry.name)}': ok")
-    _summary(geometry)
+        parts = list(geometry.parts)
+    else:
+        print(f"domain '{printable(geometry.name)}': ok")
+        _summary(geometry)
+        parts = [geometry]
+    if args.size is None:
+        _suggest_size(parts)
     return 0
+
+
+def _suggest_size(parts: list) -> None:
+    """Without ``--size``: the size :func:`freemesh.geom.discretise.suggested_size` gives the
+    whole geometry (its median segment, held to 200-20,000 quads), as a line to copy."""
+    import math
+
+    import numpy as np
+
+    from freemesh.geom.discretise import suggested_size
+
+    area = float(sum(p.area for p in parts))
+    h = suggested_size(area, np.concatenate([p.segment_lengths() for p in parts]))
+    if math.isfinite(h):
+        print(f"suggested size: --size {h:g} (about {area / h / h:,.0f} quads)")
 
 
 def _summary(domain) -> None:
@@ -297,6 +353,7 @@ def cmd_mesh(args: argparse.Namespace) -> int:
     from freemesh.extraction.mesher import MesherConfig
     from freemesh.extraction.policy import MLPPolicy, load_shipped_policy
     from freemesh.extraction.regions import mesh_geometry
+    from freemesh.geom.kernel_cache import compile_announced
     from freemesh.io.geometry_files import load_geometry
     from freemesh.io.mesh_files import SUPPORTED_EXTENSIONS, write_mesh
 
@@ -310,20 +367,27 @@ def cmd_mesh(args: argparse.Namespace) -> int:
         source, size, odd_boundary=args.odd_boundary, trust_script=args.trust_script
     )
     _warn(domain.warnings)
-    mesh = mesh_geometry(domain, policy, MesherConfig(cleanup=args.cleanup), seed=args.seed)
+    with compile_announced():
+        mesh = mesh_geometry(domain, policy, MesherConfig(cleanup=args.cleanup), seed=args.seed)
     write_mesh(mesh, args.output)
     return 0
 
 
 def sizing(args: argparse.Namespace):
-    """``--size`` with its bounds (:class:`freemesh.geom.discretise.Sizing`), or None."""
-    from freemesh.geom.discretise import Sizing
+    """``--size`` with its bounds and the options of resampling (:class:`freemesh.geom.
+    discretise.Sizing`), ``--snap`` alone (a bare ``Snapping``), or None."""
+    from freemesh.geom.discretise import Sizing, Snapping
 
+    snap = {} if args.snap is None else {"snap": args.snap}
     if args.size is None:
         if args.size_min is not None or args.size_max is not None:
             raise UsageError("--size-min and --size-max need --size")
-        return None
-    return Sizing(args.size, args.size_min, args.size_max)
+        if args.feature_angle is not None or args.keep_points:
+            raise UsageError("--feature-angle and --keep-points need --size")
+        return Snapping(**snap) if snap else None
+    angle = {} if args.feature_angle is None else {"feature_angle": args.feature_angle}
+    return Sizing(args.size, args.size_min, args.size_max, keep_points=args.keep_points,
+                  **angle, **snap)  # fmt: skip
 
 
 def _mesh_batch(args: argparse.Namespace) -> int:
@@ -333,7 +397,7 @@ def _mesh_batch(args: argparse.Namespace) -> int:
 
     from freemesh import batch
     from freemesh.extraction.policy import MLPPolicy
-    from freemesh.io.files import check_writable, same_file
+    from freemesh.io.files import same_file
 
     out = args.output
     shown = printable(str(out))
@@ -357,15 +421,7 @@ def _mesh_batch(args: argparse.Namespace) -> int:
             )
     if args.model:
         MLPPolicy.load(args.model)  # a damaged policy is bad input, not a failure per domain
-    if out.is_dir():
-        why = check_writable(out)
-        if why:
-            raise UsageError(f"cannot write into '{shown}': the directory {why}")
-    else:
-        try:
-            out.mkdir(parents=True)
-        except OSError as exc:
-            raise UsageError(f"cannot create directory '{shown}': {exc.strerror}") from None
+    _output_folder(out)
     jobs = [
         batch.Job(
             p,
@@ -383,13 +439,23 @@ def _mesh_batch(args: argparse.Namespace) -> int:
 
 
 def cmd_baseline(args: argparse.Namespace) -> int:
-    from freemesh.assess.baselines import gmsh_quad_mesh, load_as_given
+    """Gmsh on the boundary ``freemesh mesh`` would mesh: with ``--size`` any geometry file
+    discretised by the same rule; without it a domain's points exactly as given (an odd
+    boundary stays odd: Gmsh needs no parity)."""
+    from freemesh.assess.baselines import gmsh_geometry_mesh, load_as_given
+    from freemesh.io.geometry_files import load_geometry
     from freemesh.io.mesh_files import SUPPORTED_EXTENSIONS, write_mesh
 
     check_output_path(args.output, SUPPORTED_EXTENSIONS, inputs=(args.domain,))
-    domain = load_as_given(args.domain)
-    _warn(domain.warnings)
-    mesh = gmsh_quad_mesh(domain, args.method, seed=args.seed)
+    size = sizing(args)
+    if size is None and args.domain.suffix.lower() == ".json":
+        geometry = load_as_given(args.domain)
+    else:
+        geometry = load_geometry(
+            args.domain, size, odd_boundary="keep", trust_script=args.trust_script
+        )
+    _warn(geometry.warnings)
+    mesh = gmsh_geometry_mesh(geometry, args.method, seed=args.seed)
     write_mesh(mesh, args.output)
     return 0
 
@@ -428,6 +494,48 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
     check_output_path(args.output, (".png",), inputs=(args.mesh,))
     plot_mesh(read_mesh(args.mesh), args.output)
+    return 0
+
+
+def _output_folder(out: Path) -> None:
+    """``out`` as a folder to write into: made when missing, refused when it cannot be
+    written (before anything is computed)."""
+    from freemesh.io.files import check_writable
+
+    shown = printable(str(out))
+    if out.is_dir():
+        why = check_writable(out)
+        if why:
+            raise UsageError(f"cannot write into '{shown}': the directory {why}")
+        return
+    try:
+        out.mkdir(parents=True)
+    except OSError as exc:
+        raise UsageError(f"cannot create directory '{shown}': {exc.strerror}") from None
+
+
+def cmd_plots(args: argparse.Namespace) -> int:
+    """The pipeline's training figures into the folder ``-o`` (made if missing), each from its
+    data file; a figure whose data is missing is left out with a warning."""
+    from freemesh.assess.figures import FILES, available, write_figures
+
+    data, out = args.data, args.output
+    shown = printable(str(data))
+    if not data.is_dir():
+        raise UsageError(f"no data folder '{shown}' (run the pipeline: dvc repro, dvc exp run)")
+    if not available(data):
+        raise UsageError(f"'{shown}' holds none of {', '.join(FILES.values())}")
+    if args.window < 1:
+        raise UsageError(f"--window must be at least 1, not {args.window}")
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"cannot write into '{printable(str(out))}': it is not a directory")
+    _output_folder(out)
+    for name in FILES:
+        check_output_path(out / name, (".png",))
+    written, missing = write_figures(data, out, args.window)
+    _warn(missing)
+    for path in written:
+        print(printable(str(path)))
     return 0
 
 

@@ -42,6 +42,7 @@ import numpy as np
 from freemesh.errors import BaselineError, one_line
 from freemesh.geom.domain import Domain
 from freemesh.geom.mesh import Mesh
+from freemesh.geom.regions import RegionSet
 from freemesh.io.domain_files import load_domain
 from freemesh.io.gmsh_lock import GMSH_LOCK
 from freemesh.io.project_domains import BASELINE_DOMAINS
@@ -123,6 +124,44 @@ def gmsh_quad_mesh(domain: Domain, method: Method, seed: int = 0) -> Mesh:
         },
     )
     return mesh.oriented()
+
+
+def gmsh_geometry_mesh(geometry: Domain | RegionSet, method: Method, seed: int = 0) -> Mesh:
+    """:func:`gmsh_quad_mesh` of a domain, or of every part of a region set, the parts' meshes
+    joined where their nodes coincide (they share their boundary points, so the mesh is
+    conforming; the midpoints ``"fullquad"`` adds on a shared segment are joined within
+    rounding of the domain's extent). ``quad_region`` and ``meta["regions"]`` name each quad's
+    region, as FreeMesh's own region meshes do."""
+    if isinstance(geometry, Domain):
+        return gmsh_quad_mesh(geometry, method, seed)
+    meshes = [gmsh_quad_mesh(part, method, seed) for part in geometry.parts]
+    every = np.concatenate([m.nodes for m in meshes])
+    extent = float(np.ptp(every, axis=0).max())
+    # One key per node, on a grid far finer than any element and far coarser than rounding.
+    keys = np.round(every / (1e-9 * extent)).astype(np.int64)
+    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    keep = np.sort(first)
+    renumber = np.empty(len(every), dtype=np.int64)
+    renumber[keep] = np.arange(len(keep))
+    index = renumber[first[inverse.reshape(-1)]]
+    offsets = np.cumsum([0] + [len(m.nodes) for m in meshes])
+    quads = np.concatenate([index[m.quads + offsets[k]] for k, m in enumerate(meshes)])
+    tris = np.concatenate(
+        [index[m.triangles.reshape(-1, 3) + offsets[k]] for k, m in enumerate(meshes)]
+    )
+    region = np.concatenate(
+        [np.full(len(m.quads), geometry.part_region[k]) for k, m in enumerate(meshes)]
+    )
+    meta = {
+        **meshes[0].meta,
+        "domain": geometry.name,
+        "warnings": [*geometry.warnings, *(w for m in meshes for w in m.meta["warnings"])],
+        "seconds": sum(m.meta["seconds"] for m in meshes),
+        "regions": list(geometry.names),
+    }
+    return Mesh(
+        nodes=every[keep], quads=quads, triangles=tris, meta=meta, quad_region=region
+    ).oriented()
 
 
 def _mesh_with_gmsh(

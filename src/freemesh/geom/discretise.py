@@ -1,10 +1,14 @@
 """Boundaries discretised at a target size: segment counts per curve, corners kept.
 
-A polygon's rings are lists of corners (``(n, 2)`` arrays, either orientation; the order is
-kept). Every edge from one corner to the next is split evenly into ``round(length / size)``
-segments (at least one), and since an all-quad mesh needs an even number of boundary edges in
-all, when the total is odd one curve gets one segment more: the one whose segments then stay
-closest to ``size`` (by the ratio of lengths), so no segment is ever split alone.
+A polygon's rings are ``(n, 2)`` arrays of its given points, either orientation (the order is
+kept; the closing edge is implicit, as in :mod:`freemesh.geom.planar`). With a :class:`Sizing`
+the outline is resampled along its own path (:mod:`freemesh.geom.resample`): only corners (a
+turn of more than :attr:`Sizing.feature_angle`) and points where regions meet stay nodes.
+With a plain size, or ``keep_points``, every given point is a corner and every edge from one
+to the next is split evenly into ``round(length / size)`` segments (at least one). Since an
+all-quad mesh needs an even number of boundary edges in all, when the total is odd one curve
+gets one segment more: the one whose segments then stay closest to ``size`` (by the ratio of
+lengths), so no segment is ever split alone.
 
 Bounds before work (CONTRACTS.md): every reader estimates the mesh from its geometry's area, its
 curves' lengths and curvatures at the size (:func:`estimated_elements`) and refuses a size that
@@ -15,7 +19,7 @@ segments (:func:`check_estimate`) before it cuts any curve into segments.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -37,15 +41,41 @@ MAX_BOUNDARY_SEGMENTS = 500_000
 SEGMENTS_PER_TURN = 12
 
 
+#: A polygon's point is a corner where its outline turns by more than this, in degrees.
+FEATURE_ANGLE = 30.0
+
+#: Points and edges of different rings (regions) closer than this fraction of the bounding-box
+#: diagonal of all of them are snapped together.
+SNAP = 1e-6
+
+
 @dataclass(frozen=True)
-class Sizing:
+class Snapping:
+    """How the outlines of regions are joined, with or without a size: vertices and edges of
+    different rings closer than ``snap`` times the bounding-box diagonal of all of them become
+    one (:func:`freemesh.geom.regions.conforming_regions`). Without a size a bare
+    ``Snapping`` is what the command line passes for ``--snap``; :class:`Sizing` carries it
+    too."""
+
+    snap: float = field(default=SNAP, kw_only=True)
+
+
+@dataclass(frozen=True)
+class Sizing(Snapping):
     """A target size with bounds for curved boundaries: a curve of curvature ``k`` gets
     segments of ``min(size, 2 pi / (SEGMENTS_PER_TURN k))``, kept within ``[size_min,
-    size_max]`` (defaults ``size / 8`` and ``size``; ``size_max`` below ``size`` caps it)."""
+    size_max]`` (defaults ``size / 8`` and ``size``; ``size_max`` below ``size`` caps it).
+
+    A polygon's given points (not CAD or DXF curves) are resampled along their own path
+    (:mod:`freemesh.geom.resample`): a point stays a node where the outline turns by more than
+    ``feature_angle`` degrees or where regions meet; ``keep_points`` keeps every given point
+    as a node, each edge split evenly at the size."""
 
     size: float
     size_min: float | None = None
     size_max: float | None = None
+    feature_angle: float = FEATURE_ANGLE
+    keep_points: bool = False
 
     @property
     def low(self) -> float:
@@ -209,9 +239,17 @@ def extra_segment_cost(
         return np.abs(np.log(np.asarray(lengths, dtype=np.float64) / (counts + 1) / size))
 
 
-def discretise_polygon(rings: list[np.ndarray], size: float) -> list[np.ndarray]:
-    """Every ring's edges split into segments of about ``size``; the corners stay points, the
-    ring's order and first point are kept. The total number of segments is even."""
+def discretise_polygon(rings: list[np.ndarray], size: float | Sizing) -> list[np.ndarray]:
+    """The rings at about ``size``, the total number of segments even. A plain number (or a
+    :class:`Sizing` with ``keep_points``): every given point stays, every edge split evenly,
+    each ring's order and first point kept. A :class:`Sizing`: resampled along the path
+    (:func:`freemesh.geom.resample.resample_rings`), each ring's direction kept."""
+    if isinstance(size, Sizing):
+        if not size.keep_points:
+            from freemesh.geom.resample import resample_rings
+
+            return resample_rings(rings, size)
+        size = size.straight
     if not size > 0.0 or not np.isfinite(size):
         raise ValueError(f"the size must be a positive number, not {size!r}")
     rings = [np.asarray(r, dtype=np.float64) for r in rings]
@@ -227,3 +265,58 @@ def discretise_polygon(rings: list[np.ndarray], size: float) -> list[np.ndarray]
         at += len(ring)
         out.append(np.concatenate(pts))
     return out
+
+
+#: Without a size, boundary segments whose lengths differ by more than this factor get a
+#: warning that suggests one: every point is then a node, and elements follow the spacing.
+SPACING_RATIO = 4.0
+
+#: The suggested size makes about this many quads at most, and this many at least ...
+SUGGESTED_MOST, SUGGESTED_FEWEST = 20_000, 200
+
+
+def nice_number(x: float) -> float:
+    """``x`` rounded to the nearest (in ratio) of 1, 2, 2.5 and 5 times a power of ten."""
+    if not (math.isfinite(x) and x > 0.0):
+        return x
+    k = math.floor(math.log10(x))
+    steps = [m * 10.0**e for e in (k, k + 1) for m in (1.0, 2.0, 2.5, 5.0)]
+    return float(min(steps, key=lambda v: abs(math.log(v / x))))
+
+
+def suggested_size(area: float, lengths: np.ndarray) -> float:
+    """A size for a boundary of these segment lengths around ``area``: its median segment (the
+    spacing its points give), held between the sizes that make :data:`SUGGESTED_MOST` and
+    :data:`SUGGESTED_FEWEST` quads (``sqrt(area / N)``), rounded to a nice number; NaN for a
+    boundary of no finite area or length."""
+    lengths = np.asarray(lengths, dtype=np.float64)
+    if not len(lengths) or not (math.isfinite(area) and area > 0.0):
+        return math.nan
+    with np.errstate(all="ignore"):
+        h = float(np.median(lengths))
+        lo, hi = math.sqrt(area / SUGGESTED_MOST), math.sqrt(area / SUGGESTED_FEWEST)
+    return nice_number(min(max(h, lo), hi))
+
+
+def spacing_warning(what: str, area: float, lengths: np.ndarray) -> str | None:
+    """Without a size: a warning when the segments differ by more than :data:`SPACING_RATIO`
+    (every point is a node, so the mesh's elements follow that uneven spacing), naming
+    ``--size`` and :func:`suggested_size`; None otherwise."""
+    lengths = np.asarray(lengths, dtype=np.float64)
+    if not len(lengths):
+        return None
+    lo, hi = float(lengths.min()), float(lengths.max())
+    if not (lo > 0.0 and hi / lo > SPACING_RATIO):
+        return None
+    h = suggested_size(area, lengths)
+    if not math.isfinite(h):
+        return None
+    return (
+        f"{what}: boundary segments from {lo:.3g} to {hi:.3g} long (more than "
+        f"{SPACING_RATIO:g}x apart) are all kept as nodes; give an element size to resample "
+        f"the outline, e.g. --size {h:g} (about {_count(area / h / h)} quads)"
+    )
+
+
+def _count(x: float) -> str:
+    return f"{x:,.0f}" if x < 1e6 else f"{x:.3g}"

@@ -11,11 +11,16 @@
   (:mod:`freemesh.io.cad`); ``.dxf``: closed contours (:mod:`freemesh.io.dxf`); these need a
   size.
 
-With ``size`` every boundary curve is discretised at about that size, corners kept
-(:func:`freemesh.geom.discretise.discretise_polygon`); without it a polygon keeps its points as
-nodes. ``size`` is refused when not a positive real number (any numeric type, numpy scalars
-too; not a bool), and, before any curve is discretised, when it implies more than
-:data:`~freemesh.geom.discretise.MAX_ELEMENTS` elements or
+With ``size`` every boundary curve is discretised at about that size, corners kept: a
+polygon's outline is resampled along its own path, only the points where it turns by more than
+the feature angle or where regions meet kept as nodes (:mod:`freemesh.geom.resample`; with
+``keep_points`` every given point, as :func:`freemesh.geom.discretise.discretise_polygon`
+splits each edge). Without it a polygon keeps its points as nodes, and one whose segments
+differ by more than a factor of 4 gets a warning that suggests a size
+(:func:`freemesh.geom.discretise.spacing_warning`). Regions are snapped together first
+(``snap``, :class:`~freemesh.geom.discretise.Snapping`). ``size`` is refused when not a
+positive real number (any numeric type, numpy scalars too; not a bool), and, before any curve
+is discretised, when it implies more than :data:`~freemesh.geom.discretise.MAX_ELEMENTS` elements or
 :data:`~freemesh.geom.discretise.MAX_BOUNDARY_SEGMENTS` boundary segments
 (:func:`freemesh.geom.discretise.check_estimate`). Every failure is a one-line
 :class:`~freemesh.errors.DomainError`.
@@ -25,13 +30,22 @@ from __future__ import annotations
 
 import math
 import numbers
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from freemesh.errors import DomainError, one_line, printable
-from freemesh.geom.discretise import Sizing, as_sizing, check_estimate, discretise_polygon
+from freemesh.geom.discretise import (
+    SNAP,
+    Sizing,
+    Snapping,
+    as_sizing,
+    check_estimate,
+    discretise_polygon,
+    spacing_warning,
+)
 from freemesh.geom.domain import Domain, OddBoundary, parse_domain
 from freemesh.geom.regions import RegionSet, conforming_regions
 from freemesh.io.cad import CAD_EXTENSIONS, load_cad, script_refusal
@@ -44,17 +58,20 @@ SHAPELY_EXTENSIONS = (".geojson", ".wkt")
 
 def load_geometry(
     path: str | Path,
-    size: float | Sizing | None = None,
+    size: float | Sizing | Snapping | None = None,
     odd_boundary: OddBoundary = "split",
     *,
     trust_script: bool = False,
 ) -> Domain | RegionSet:
     """Read a geometry file (module docstring) as a validated domain, or as a region set when
     it holds several polygons or regions. ``size`` may carry bounds for curved boundaries
-    (:class:`~freemesh.geom.discretise.Sizing`: CAD and DXF curves). A ``.geo`` Gmsh script is
-    refused unless ``trust_script`` (:func:`freemesh.io.cad.load_cad`)."""
+    (:class:`~freemesh.geom.discretise.Sizing`: CAD and DXF curves), the feature angle and
+    ``keep_points`` for polygons and the snapping tolerance for regions (a bare
+    :class:`~freemesh.geom.discretise.Snapping` carries it without a size). A ``.geo`` Gmsh
+    script is refused unless ``trust_script`` (:func:`freemesh.io.cad.load_cad`)."""
     p = Path(path)
     ext = p.suffix.lower()
+    snap = checked_snap(size)
     sizing = checked_sizing(size)
     if ext == ".geo" and not trust_script:  # before asking for a size it would not use
         raise DomainError(script_refusal(p))
@@ -67,13 +84,14 @@ def load_geometry(
             return load_dxf(p, sizing)
         return load_cad(p, sizing, trust_script=trust_script)
     if ext in SHAPELY_EXTENSIONS:
-        return shapely_geometry(_shapely_regions(p), p.stem, sizing, odd_boundary)
+        return shapely_geometry(_shapely_regions(p), p.stem, sizing, odd_boundary, snap)
     return polygon_domain(read_json(p, "domain file", DomainError), p.stem, sizing, odd_boundary)
 
 
 def checked_sizing(size: Any) -> Sizing | None:
-    """``size`` as a :class:`Sizing` of floats, every number in it checked (:func:`check_size`)."""
-    if size is None:
+    """``size`` as a :class:`Sizing` of floats, every number in it checked (:func:`check_size`);
+    None for no size (None, or a bare :class:`Snapping`)."""
+    if size is None or (isinstance(size, Snapping) and not isinstance(size, Sizing)):
         return None
     if not isinstance(size, Sizing):
         return Sizing(check_size(size))
@@ -81,12 +99,54 @@ def checked_sizing(size: Any) -> Sizing | None:
         check_size(size.size),
         None if size.size_min is None else check_size(size.size_min, "--size-min"),
         None if size.size_max is None else check_size(size.size_max, "--size-max"),
+        feature_angle=check_angle(size.feature_angle),
+        keep_points=bool(size.keep_points),
+        snap=checked_snap(size),
     )
     if out.size_min is not None and out.size_max is not None and out.size_min > out.size_max:
         raise DomainError(
             f"--size-min {out.size_min:g} is above --size-max {out.size_max:g}: no segment fits"
         )
     return out
+
+
+def checked_snap(size: Any) -> float:
+    """The snapping tolerance that ``size`` carries (:class:`Snapping`; the default for a plain
+    number or None), refused unless a number from 0 to 0.01 (a hundredth of the extent: more
+    would merge what a drawing means to keep apart)."""
+    snap = size.snap if isinstance(size, Snapping) else SNAP
+    value = _real(snap)
+    if not (0.0 <= value <= 0.01):
+        raise DomainError(f"--snap must be a number from 0 to 0.01, not {_shown(snap)}")
+    return value
+
+
+def check_angle(angle: Any) -> float:
+    """A feature angle in degrees, refused unless a number strictly between 0 and 180."""
+    value = _real(angle)
+    if not (0.0 < value < 180.0):
+        raise DomainError(
+            f"--feature-angle must be a number of degrees between 0 and 180, not {_shown(angle)}"
+        )
+    return value
+
+
+def _real(x: Any) -> float:
+    """``x`` as a float when a real number of any type other than a bool; NaN otherwise."""
+    if isinstance(x, numbers.Real) and not isinstance(x, bool):
+        try:
+            return float(x)
+        except (OverflowError, ValueError):
+            return math.nan
+    return math.nan
+
+
+def _shown(x: Any) -> str:
+    try:
+        shown = repr(x)
+    except ValueError:  # an int of more digits than Python writes out
+        shown = f"an {type(x).__name__} of more than 4300 digits"
+    return printable(shown if len(shown) <= 40 else shown[:37] + "...")
 
 
 def check_size(size: Any, flag: str = "--size") -> float:
@@ -112,24 +172,34 @@ def check_size(size: Any, flag: str = "--size") -> float:
 def polygon_domain(
     data: Any, name: str, size: float | Sizing | None, odd_boundary: OddBoundary = "split"
 ) -> Domain:
-    """A polygon (either JSON form, decoded) as a domain: its points the nodes, or, with a
-    size, its corners, every edge then discretised at about that size (so three corners do,
-    and an odd count of corners is no matter), once the estimate at that size is accepted."""
+    """A polygon (either JSON form, decoded) as a domain: its points the nodes (with a warning
+    when their spacing is very uneven), or, with a size, its outline resampled at about that
+    size (so three corners do, and an odd count of points is no matter), once the estimate at
+    that size is accepted."""
     if size is None:
-        return parse_domain(data, default_name=name, odd_boundary=odd_boundary)
+        domain = parse_domain(data, default_name=name, odd_boundary=odd_boundary)
+        w = spacing_warning(
+            f"domain '{printable(domain.name)}'", domain.area, domain.segment_lengths()
+        )
+        return domain if w is None else replace(domain, warnings=(*domain.warnings, w))
     sizing = as_sizing(size)
     corners = parse_domain(data, default_name=name, odd_boundary="keep", min_points=3)
     check_estimate(f"domain '{corners.name}'", corners.area, corners.segment_lengths(), sizing)
-    return at_size(corners, sizing.straight)
+    return at_size(corners, sizing)
 
 
-def at_size(domain: Domain, size: float) -> Domain:
-    """``domain`` with its rings discretised at about ``size`` (corners: the given points)."""
+def at_size(domain: Domain, size: float | Sizing) -> Domain:
+    """``domain`` with its rings discretised at about ``size``: resampled along the outline
+    (a :class:`Sizing`), or every given point kept and each edge split (a plain number, or
+    ``keep_points``) (:func:`~freemesh.geom.discretise.discretise_polygon`)."""
     rings = discretise_polygon(list(domain.rings), size)
-    return parse_domain(
+    out = parse_domain(
         {"name": domain.name, "outer": rings[0].tolist(), "holes": [r.tolist() for r in rings[1:]]},
         odd_boundary="error",
+        duplicate_tolerance=0.0,  # nodes on a thin part may be closer than a given point's
     )
+    # The warnings of reading the given points (duplicates dropped), not of the nodes.
+    return replace(out, warnings=domain.warnings)
 
 
 def _shapely_regions(p: Path) -> list[tuple[str, list]]:
@@ -206,18 +276,22 @@ def shapely_geometry(
     name: str,
     size: float | Sizing | None,
     odd_boundary: OddBoundary,
+    snap: float | None = None,
 ) -> Domain | RegionSet:
     """One polygon as a :class:`Domain`; several (or several regions) as a :class:`RegionSet`
-    sharing their touching edges, once the estimate at ``size`` is accepted."""
+    sharing their touching edges, snapped together within ``snap`` (default: the size's, or
+    :data:`~freemesh.geom.discretise.SNAP`), once the estimate at ``size`` is accepted."""
     if len(regions) == 1 and len(regions[0][1]) == 1:
         label = regions[0][0]
         return polygon_domain(polygon_object(regions[0][1][0], label), label, size, odd_boundary)
     rings = [(label, [_polygon_rings(g) for g in polys]) for label, polys in regions]
+    if snap is None:
+        snap = size.snap if isinstance(size, Snapping) else SNAP
     if size is None:
-        return conforming_regions(name, rings, None, odd_boundary)
+        return conforming_regions(name, rings, None, odd_boundary, snap=snap)
     sizing = as_sizing(size)
     _check_regions(name, [poly for _, polys in rings for poly in polys], sizing)
-    return conforming_regions(name, rings, sizing.straight, odd_boundary)
+    return conforming_regions(name, rings, sizing, odd_boundary, snap=snap)
 
 
 def _check_regions(name: str, polygons: list[list[np.ndarray]], sizing: Sizing) -> None:

@@ -21,12 +21,17 @@ Every environment step does one TD(0) update (Algorithm 1, lines 8-10):
 
 A truncated episode (``max_steps``) bootstraps from its last state; only a full domain counts as
 ``done``.
+
+The gradients are written out (:func:`td_update`) and computed in float64 by
+:mod:`freemesh.learn.dense`, whose sums have one fixed order: the same seed gives the same
+episodes and network on every x86-64 CPU and with any thread count, which torch's kernels did
+not (the first differing float changes a sampled action, hence every later episode).
 """
 
 from __future__ import annotations
 
+import io
 import json
-import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -34,7 +39,6 @@ from typing import Literal
 
 import numpy as np
 import torch
-from torch import nn
 
 from freemesh.extraction.rules import Rule, Tolerances
 from freemesh.geom.domain import Domain
@@ -42,6 +46,7 @@ from freemesh.io.domain_files import load_domain
 from freemesh.io.files import atomic_write
 from freemesh.io.progress import progress
 from freemesh.io.project_domains import TRAINING_DOMAINS
+from freemesh.learn import dense
 from freemesh.learn.env import MeshEnv
 
 #: Quality thresholds of Fig. 25: elements with eta_e above each are counted per episode.
@@ -52,7 +57,8 @@ QUALITY_THRESHOLDS = {
     "elements_q07": 0.7,
 }
 
-_LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
+#: ln sqrt(2 pi), correctly rounded (a literal: libm's ``log`` may differ by CPU).
+_LOG_SQRT_2PI = 0.9189385332046727
 
 
 @dataclass(frozen=True)
@@ -80,52 +86,98 @@ class A2CConfig:
     keep_meshes: bool = True  #: keep every episode's nodes/quads/qualities in its record
 
 
-class ActorCritic(nn.Module):
-    """Shared hidden layer, actor (two means), critic (V) and optional rule logits (Fig. 11)."""
+#: Columns of the network's last layer: the actor's two means, the critic's V, the rule logits.
+MU, VALUE, LOGITS = slice(0, 2), 2, slice(3, 3 + len(Rule))
 
-    def __init__(self, hidden: int = 128, rule_head: bool = False, n_inputs: int = 16) -> None:
-        super().__init__()
+
+class ActorCritic:
+    """Fig. 11's network: ``h = relu(S_t W_shared + b_shared)`` (``hidden`` nodes), then one
+    linear layer on ``h`` whose outputs are the actor's two means, the critic's ``V(S_t)`` and,
+    with the rule head, four rule logits (columns :data:`MU`, :data:`VALUE`, :data:`LOGITS`).
+
+    The heads share one matrix because every output is its own sum over ``h``: joined or apart,
+    the numbers are the same. float64 numpy through :mod:`freemesh.learn.dense`, not torch, so
+    that every CPU computes the same floats (that module says why). ``seed`` draws the initial
+    weights (as ``torch.nn.Linear`` would) from a stream of their own.
+    """
+
+    def __init__(
+        self, hidden: int = 128, rule_head: bool = False, n_inputs: int = 16, seed: int = 0
+    ) -> None:
         self.hidden, self.rule_head, self.n_inputs = hidden, rule_head, n_inputs
-        self.shared = nn.Linear(n_inputs, hidden)
-        self.actor = nn.Linear(hidden, 2)
-        self.critic = nn.Linear(hidden, 1)
-        self.rule = nn.Linear(hidden, len(Rule)) if rule_head else None
+        n_out = LOGITS.stop if rule_head else VALUE + 1
+        # spawn_key: apart from the actions' stream (seed) and the episodes' ([seed, episode]).
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(1,)))
+        self.layers = dense.init_layers(rng, [n_inputs, hidden, n_out], np.float64)
 
-    def forward(self, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
+    def parameters(self) -> list[np.ndarray]:
+        """The arrays the optimiser updates in place."""
+        return dense.flat(self.layers)
+
+    def __call__(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """``(mu (..., 2), V (...,), rule logits (..., 4) or None)`` for states ``(..., 16)``."""
-        h = torch.relu(self.shared(s))
-        logits = self.rule(h) if self.rule is not None else None
-        return self.actor(h), self.critic(h).squeeze(-1), logits
+        s = np.asarray(s, dtype=np.float64)
+        out = dense.forward(self.layers, s.reshape(-1, self.n_inputs))[-1]
+        out = out.reshape(*s.shape[:-1], out.shape[-1])
+        return out[..., MU], out[..., VALUE], out[..., LOGITS] if self.rule_head else None
+
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """Views of the parameters under the names and layouts of a torch ``nn.Linear`` per
+        head (``shared``, ``actor``, ``critic``, ``rule``; weights ``(outputs, inputs)``)."""
+        (w_shared, b_shared), (w_out, b_out) = self.layers
+        heads = {"actor": MU, "critic": slice(VALUE, VALUE + 1)}
+        if self.rule_head:
+            heads["rule"] = LOGITS
+        out = {"shared.weight": w_shared.T, "shared.bias": b_shared}
+        for name, cols in heads.items():
+            out |= {f"{name}.weight": w_out[:, cols].T, f"{name}.bias": b_out[cols]}
+        return out
+
+    def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
+        mine = self.state_dict()
+        if set(state) != set(mine):
+            raise ValueError(f"state dict keys {sorted(state)} are not {sorted(mine)}")
+        for name, view in mine.items():
+            view[...] = np.asarray(state[name], dtype=np.float64)
 
     def arch(self) -> dict:
         return {"hidden": self.hidden, "rule_head": self.rule_head, "n_inputs": self.n_inputs}
 
 
 def log_prob(
-    mu: torch.Tensor,
-    logits: torch.Tensor | None,
-    a_raw: torch.Tensor,
+    mu: np.ndarray,
+    logits: np.ndarray | None,
+    a_raw: np.ndarray,
     rule: int | None,
     action_std: float,
-) -> torch.Tensor:
-    """``log pi(A_t | S_t)``: Normal(mu, std) density of the point, plus the rule's log-prob.
+) -> tuple[float, np.ndarray, np.ndarray | None]:
+    """``log pi(A_t | S_t)``, Normal(mu, std) density of the point plus the rule's log-prob, and
+    its gradients with respect to ``mu`` and the logits (None without the rule head).
 
     The point's density is left out when ``rule`` ignores the point (rules 1 and 2).
     """
     uses_point = rule is None or Rule(rule) not in (Rule.CLOSE_RIGHT, Rule.CLOSE_LEFT)
-    total = torch.zeros((), dtype=mu.dtype)
+    total = 0.0
+    grad_mu = np.zeros(2)
     if uses_point:
-        z = a_raw - mu
-        norm = 2.0 * (math.log(action_std) + _LOG_SQRT_2PI)
-        total = torch.dot(z, z) * (-0.5 / action_std**2) - norm
-    if logits is not None and rule is not None:
-        total = total + torch.log_softmax(logits, dim=-1)[int(rule)]
-    return total
+        z = np.asarray(a_raw, dtype=np.float64) - mu
+        norm = 2.0 * (dense.log(action_std) + _LOG_SQRT_2PI)
+        total = float(z[0] * z[0] + z[1] * z[1]) * (-0.5 / action_std**2) - norm
+        grad_mu = z / action_std**2  # d log N(a; mu, std) / d mu
+    grad_logits = None
+    if logits is not None:
+        grad_logits = np.zeros(len(logits))
+        if rule is not None:
+            logp, p = dense.log_softmax(logits.reshape(1, -1))
+            total += float(logp[0, int(rule)])
+            grad_logits = -p[0]  # d log softmax(z)[k] / dz = onehot(k) - softmax(z)
+            grad_logits[int(rule)] += 1.0
+    return total, grad_mu, grad_logits
 
 
 def td_update(
     model: ActorCritic,
-    optimizer: torch.optim.Optimizer,
+    optimizer: dense.Adam | dense.SGD,
     s,
     a_raw,
     rule: int | None,
@@ -141,25 +193,30 @@ def td_update(
     rule (None without the rule head), ``done`` whether ``s_next`` is terminal (domain full).
     Returns ``td_error``, ``critic_loss``, ``actor_loss``, ``value`` (V(S_t)) and ``log_prob``.
     """
-    states = torch.from_numpy(np.stack([np.asarray(s), np.asarray(s_next)]).astype(np.float32))
-    mu, value, logits = model(states)
+    states = np.stack([np.asarray(s, np.float64), np.asarray(s_next, np.float64)])
+    acts = dense.forward(model.layers, states)
+    out = acts[-1]
     # eq. 12; V(S_{t+1}) is the bootstrapped target, no gradient flows through it.
-    td_error = r + (gamma * (1.0 - float(done))) * value[1].detach() - value[0]
-    advantage = td_error.detach()
-    a = torch.from_numpy(np.asarray(a_raw, dtype=np.float32))
-    logp = log_prob(mu[0], None if logits is None else logits[0], a, rule, action_std)
-    # critic: 0.5 td^2 has gradient -td * grad V(S_t) (eq. 11); actor: -td * grad log pi (eq. 10).
-    loss = 0.5 * td_error * td_error - advantage * logp
-    optimizer.zero_grad()
-    loss.backward()
-    optimizer.step()
-    delta, lp = advantage.item(), logp.item()
+    td_error = float(r + (gamma * (1.0 - float(done))) * out[1, VALUE] - out[0, VALUE])
+    advantage = td_error  # a constant in the actor's loss
+    logits = out[0, LOGITS] if model.rule_head else None
+    logp, grad_mu, grad_logits = log_prob(out[0, MU], logits, a_raw, rule, action_std)
+    # The loss 0.5 td_error^2 - advantage * log pi at the outputs for S_t. Critic: its gradient
+    # is -td_error * grad V(S_t), so a descent step is w += beta * td_error * grad V (eq. 11);
+    # actor: -advantage * grad log pi, theta += alpha * td_error * grad log pi (eq. 10).
+    g_out = np.zeros((1, out.shape[1]))
+    g_out[0, VALUE] = -td_error
+    g_out[0, MU] = -advantage * grad_mu
+    if grad_logits is not None:
+        g_out[0, LOGITS] = -advantage * grad_logits
+    grads = dense.backward(model.layers, [a[:1] for a in acts], g_out)
+    optimizer.step(dense.flat(grads))
     return {
-        "td_error": delta,
-        "critic_loss": 0.5 * delta * delta,
-        "actor_loss": -delta * lp,
-        "value": value[0].item(),
-        "log_prob": lp,
+        "td_error": td_error,
+        "critic_loss": 0.5 * td_error * td_error,
+        "actor_loss": -advantage * logp,
+        "value": float(out[0, VALUE]),
+        "log_prob": logp,
     }
 
 
@@ -185,32 +242,25 @@ def train(
     cfg = config or A2CConfig()
     if isinstance(domains, str | Path):
         domains = load_domain(domains)
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # a 16-128-2 network: one thread is fastest
-    try:
-        torch.manual_seed(cfg.seed)
-        model = ActorCritic(cfg.hidden, cfg.rule_head)
-        if cfg.optimizer == "adam":
-            # The fused CPU kernel is ~3x faster than the default for this tiny network.
-            optimizer: torch.optim.Optimizer = torch.optim.Adam(
-                model.parameters(), lr=cfg.lr, fused=True
-            )
-        elif cfg.optimizer == "sgd":
-            optimizer = torch.optim.SGD(model.parameters(), lr=cfg.lr)
-        else:
-            raise ValueError(f"unknown optimizer {cfg.optimizer!r} (use 'adam' or 'sgd')")
-        rng = np.random.default_rng(cfg.seed)
-        env = MeshEnv(
-            domains, cfg.max_steps, cfg.rule_head, cfg.action_limit, cfg.tolerances, cfg.auto_close
-        )
-        records = []
+    model = ActorCritic(cfg.hidden, cfg.rule_head, seed=cfg.seed)
+    if cfg.optimizer == "adam":
+        optimizer: dense.Adam | dense.SGD = dense.Adam(model.parameters(), lr=cfg.lr)
+    elif cfg.optimizer == "sgd":
+        optimizer = dense.SGD(model.parameters(), lr=cfg.lr)
+    else:
+        raise ValueError(f"unknown optimizer {cfg.optimizer!r} (use 'adam' or 'sgd')")
+    rng = np.random.default_rng(cfg.seed)
+    env = MeshEnv(
+        domains, cfg.max_steps, cfg.rule_head, cfg.action_limit, cfg.tolerances, cfg.auto_close
+    )
+    records = []
+    # A step's arithmetic takes microseconds: a second thread would only be waited for.
+    with dense.threads(1):
         for episode in progress(range(cfg.episodes), "A2C episodes", unit="episode"):
             record = _run_episode(env, model, optimizer, rng, cfg, episode)
             records.append(record)
             if log is not None:
                 log(record)
-    finally:
-        torch.set_num_threads(threads)
     return model, records
 
 
@@ -250,14 +300,12 @@ def _run_episode(env: MeshEnv, model, optimizer, rng, cfg: A2CConfig, episode: i
 
 def _sample(model: ActorCritic, s: np.ndarray, rng: np.random.Generator, cfg: A2CConfig):
     """``A_t ~ pi(. | S_t)``: the unclipped point and the rule (None without the rule head)."""
-    with torch.inference_mode():
-        mu, _, logits = model(torch.from_numpy(s))
-    a_raw = (mu.numpy().astype(np.float64) + cfg.action_std * rng.standard_normal(2)).astype(
-        np.float32
-    )
+    mu, _, logits = model(s)
+    a_raw = (mu + cfg.action_std * rng.standard_normal(2)).astype(np.float32)
     rule = None
     if logits is not None:
-        p = torch.softmax(logits.double(), dim=-1).numpy()
+        _, p = dense.log_softmax(logits.reshape(1, -1))
+        p = p[0]
         rule = int(min(np.searchsorted(np.cumsum(p), rng.random() * p.sum()), len(p) - 1))
     return a_raw, rule
 
@@ -266,11 +314,17 @@ def _sample(model: ActorCritic, s: np.ndarray, rng: np.random.Generator, cfg: A2
 
 
 def save(model: ActorCritic, path: str | Path, config: A2CConfig | None = None) -> None:
-    """The network's state dict and, as JSON, its architecture (and the training config);
-    written atomically."""
+    """The network's state dict (torch tensors, :meth:`ActorCritic.state_dict`'s names and
+    layouts) and, as JSON, its architecture (and the training config); written atomically."""
     meta = {"arch": model.arch(), "config": asdict(config) if config is not None else None}
-    blob = {"state_dict": model.state_dict(), "meta": json.dumps(meta)}
-    atomic_write(path, lambda tmp: torch.save(blob, tmp))
+    state = {k: torch.from_numpy(np.ascontiguousarray(v)) for k, v in model.state_dict().items()}
+    buffer = io.BytesIO()
+    # torch names the records inside the file after the file it writes to: through a buffer
+    # they are "archive/...", not atomic_write's random temporary name, so the same network
+    # gives the same bytes.
+    torch.save({"state_dict": state, "meta": json.dumps(meta)}, buffer)
+    data = buffer.getvalue()
+    atomic_write(path, lambda tmp: tmp.write_bytes(data))
 
 
 def load(path: str | Path) -> ActorCritic:
@@ -278,7 +332,7 @@ def load(path: str | Path) -> ActorCritic:
     blob = torch.load(Path(path), weights_only=True)
     meta = json.loads(blob["meta"])
     model = ActorCritic(**meta["arch"])
-    model.load_state_dict(blob["state_dict"])
+    model.load_state_dict({k: v.numpy() for k, v in blob["state_dict"].items()})
     return model
 
 

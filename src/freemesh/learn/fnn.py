@@ -15,6 +15,10 @@ rows), and stops early when the held-out loss has not improved for ``patience`` 
 keeping the best weights. Given ``init`` it continues from a trained policy's weights and input
 scaling (the paper's self-evolution trains "the same FNN model" again). The result is a numpy
 :class:`~freemesh.extraction.policy.MLPPolicy` (output layout defined there).
+
+The network trains in float32 through :mod:`freemesh.learn.dense`, whose sums have one fixed
+order (torch's kernels differ by CPU and thread count): the same samples and seed give the same
+policy file on every x86-64 CPU and with any ``threads``.
 """
 
 from __future__ import annotations
@@ -26,13 +30,12 @@ from typing import Literal
 
 import numpy as np
 import pandas as pd
-import torch
-from torch import nn
 
 from freemesh.extraction.policy import MLPPolicy, n_outputs, split_outputs
 from freemesh.extraction.rules import Rule
 from freemesh.extraction.state import STATE_COLUMNS
 from freemesh.io.progress import progress
+from freemesh.learn import dense
 
 #: Rule logits of the classify head: one per rule, whichever the samples hold.
 N_RULES = len(Rule)
@@ -49,29 +52,25 @@ class FNNConfig:
     val_fraction: float = 0.15
     point_weight: float = 1.0  #: weight of the point's squared error against the type loss
     seed: int = 0
-    threads: int = 2  #: torch threads (these machines have two cores)
+    #: Threads of the training kernels (these machines have two cores); speed only, the
+    #: policy is the same with any number.
+    threads: int = 2
 
 
-def build_network(hidden: tuple[int, ...], n_out: int) -> nn.Sequential:
-    layers: list[nn.Module] = []
-    width = len(STATE_COLUMNS)
-    for h in hidden:
-        layers += [nn.Linear(width, h), nn.ReLU()]
-        width = h
-    layers.append(nn.Linear(width, n_out))
-    return nn.Sequential(*layers)
+def build_network(hidden: tuple[int, ...], n_out: int, seed: int = 0) -> dense.Layers:
+    """Fresh float32 layers from the 16 state numbers through ``hidden`` to ``n_out`` outputs,
+    drawn from a stream of their own (``spawn_key``: apart from the held-out split's and the
+    shuffles' streams of the same seed)."""
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(1,)))
+    return dense.init_layers(rng, [len(STATE_COLUMNS), *hidden, n_out], np.float32)
 
 
-def network_from(policy: MLPPolicy) -> nn.Sequential:
-    """A torch network holding a policy's weights (the inverse of :func:`export`)."""
-    hidden = tuple(w.shape[1] for w in policy.weights[:-1])
-    net = build_network(hidden, policy.weights[-1].shape[1])
-    linears = [m for m in net if isinstance(m, nn.Linear)]
-    with torch.no_grad():
-        for layer, w, b in zip(linears, policy.weights, policy.biases, strict=True):
-            layer.weight.copy_(torch.from_numpy(np.asarray(w, np.float32).T))
-            layer.bias.copy_(torch.from_numpy(np.asarray(b, np.float32)))
-    return net
+def network_from(policy: MLPPolicy) -> dense.Layers:
+    """Float32 layers holding a policy's weights (the inverse of :func:`export`)."""
+    return [
+        (np.asarray(w, np.float32).copy(), np.asarray(b, np.float32).copy())
+        for w, b in zip(policy.weights, policy.biases, strict=True)
+    ]
 
 
 def split_by_element(samples: pd.DataFrame, fraction: float, seed: int) -> np.ndarray:
@@ -96,19 +95,39 @@ class _Head:
     n_rules: int
     point_weight: float
 
-    def loss(self, out: torch.Tensor, rule: torch.Tensor, point: torch.Tensor) -> torch.Tensor:
+    def loss(
+        self, out: np.ndarray, rule: np.ndarray, point: np.ndarray
+    ) -> tuple[float, np.ndarray, np.ndarray]:
+        """The batch's mean loss, its gradient at the outputs ``out`` and each sample's squared
+        point error. Means are ``math.fsum``s, correctly rounded whatever the order."""
+        n = len(out)
         kind, pt = split_outputs(out, self.name, self.n_rules)
-        se = ((pt - point) ** 2).sum(dim=1)
+        diff = pt.astype(np.float64) - point
+        se = diff[:, 0] * diff[:, 0] + diff[:, 1] * diff[:, 1]
+        grad = np.zeros(out.shape)
+        _, grad_pt = split_outputs(grad, self.name, self.n_rules)
         if self.name == "classify":
-            return nn.functional.cross_entropy(kind, rule) + self.point_weight * se.mean()
-        # eq. 21: squared errors of x, y and the type as a number, summed, averaged over samples
-        return (se + (kind - rule.float()) ** 2).mean()
+            # cross-entropy: -log softmax(kind)[rule], gradient softmax - onehot(rule)
+            logp, p = dense.log_softmax(kind)
+            rows = np.arange(n)
+            loss = -math.fsum(logp[rows, rule]) / n + self.point_weight * math.fsum(se) / n
+            grad[:, : self.n_rules] = p
+            grad[rows, rule] -= 1.0
+            grad[:, : self.n_rules] /= n
+            grad_pt[...] = (2.0 * self.point_weight / n) * diff
+        else:
+            # eq. 21: squared errors of x, y and the type as a number, summed, averaged
+            miss = kind.astype(np.float64) - rule
+            loss = math.fsum(se + miss * miss) / n
+            grad[:, 0] = (2.0 / n) * miss
+            grad_pt[...] = (2.0 / n) * diff
+        return loss, grad.astype(np.float32), se
 
-    def predicted_rule(self, out: torch.Tensor) -> torch.Tensor:
+    def predicted_rule(self, out: np.ndarray) -> np.ndarray:
         kind, _ = split_outputs(out, self.name, self.n_rules)
         if self.name == "classify":
-            return kind.argmax(dim=1)
-        return kind.round().clamp(0, self.n_rules - 1).long()
+            return kind.argmax(axis=1)
+        return np.clip(np.round(kind), 0, self.n_rules - 1).astype(np.int64)
 
 
 def train_fnn(
@@ -125,8 +144,6 @@ def train_fnn(
     cfg = config or FNNConfig()
     if len(samples) < 2:
         raise ValueError("need at least two samples to train")
-    torch.manual_seed(cfg.seed)
-    torch.set_num_threads(cfg.threads)
     x = samples[STATE_COLUMNS].to_numpy(np.float32, copy=True)
     rule = samples["type"].to_numpy(np.int64, copy=True)
     point = samples[["x", "y"]].to_numpy(np.float32, copy=True)
@@ -135,7 +152,7 @@ def train_fnn(
     if init is not None:
         head = _Head(init.head, init.n_rules, cfg.point_weight)
         mean, std = init.mean.astype(np.float32), init.std.astype(np.float32)
-        net = network_from(init)
+        layers = network_from(init)
     else:
         name = "classify" if cfg.loss == "classify" else "regress"
         # eq. 21 regresses the type as a number: its range is the rules the samples hold.
@@ -143,41 +160,39 @@ def train_fnn(
         mean = x[train].mean(axis=0)
         std = x[train].std(axis=0)
         std = np.where(std < 1e-6, 1.0, std)  # constant inputs (P_0, P_r1) pass unscaled
-        net = build_network(tuple(cfg.hidden), n_outputs(head.name, head.n_rules))
-    xs = torch.from_numpy((x - mean) / std)
-    rule_t = torch.from_numpy(rule)
-    point_t = torch.from_numpy(point)
-    opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
+        layers = build_network(tuple(cfg.hidden), n_outputs(head.name, head.n_rules), cfg.seed)
+    xs = (x - mean) / std
+    opt = dense.Adam(dense.flat(layers), lr=cfg.lr)
     tr_idx = np.flatnonzero(train)
     va_idx = np.flatnonzero(held)
     check_idx = va_idx if len(va_idx) else tr_idx
-    gen = torch.Generator().manual_seed(cfg.seed)
-    best = (math.inf, None, -1)
+    shuffle = np.random.default_rng(np.random.SeedSequence(cfg.seed, spawn_key=(2,)))
+    best: tuple[float, dense.Layers, int] = (math.inf, layers, -1)
     history: list[dict] = []
-    for epoch in progress(range(cfg.max_epochs), "FNN epochs", unit="epoch"):
-        net.train()
-        order = torch.from_numpy(tr_idx)[torch.randperm(len(tr_idx), generator=gen)]
-        total = 0.0
-        for s in range(0, len(order), cfg.batch_size):
-            b = order[s : s + cfg.batch_size]
-            loss = head.loss(net(xs[b]), rule_t[b], point_t[b])
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            total += loss.item() * len(b)
-        record = {"epoch": epoch, "loss": total / max(len(tr_idx), 1)}
-        record |= _evaluate(net, head, xs, rule_t, point_t, check_idx)
-        history.append(record)
-        if log:
-            log(record)
-        if record["val_loss"] < best[0] - 1e-7:
-            best = (record["val_loss"], {k: v.clone() for k, v in net.state_dict().items()}, epoch)
-        elif epoch - best[2] >= cfg.patience:
-            break
-    net.load_state_dict(best[1])
-    final = _evaluate(net, head, xs, rule_t, point_t, check_idx)
+    with dense.threads(cfg.threads):
+        for epoch in progress(range(cfg.max_epochs), "FNN epochs", unit="epoch"):
+            order = tr_idx[shuffle.permutation(len(tr_idx))]
+            total = 0.0
+            for s in range(0, len(order), cfg.batch_size):
+                b = order[s : s + cfg.batch_size]
+                acts = dense.forward(layers, xs[b])
+                loss, g_out, _ = head.loss(acts[-1], rule[b], point[b])
+                opt.step(dense.flat(dense.backward(layers, acts, g_out)))
+                total += loss * len(b)
+            record = {"epoch": epoch, "loss": total / max(len(tr_idx), 1)}
+            record |= _evaluate(layers, head, xs, rule, point, check_idx)
+            history.append(record)
+            if log:
+                log(record)
+            if record["val_loss"] < best[0] - 1e-7:
+                best = (record["val_loss"], [(w.copy(), c.copy()) for w, c in layers], epoch)
+            elif epoch - best[2] >= cfg.patience:
+                break
+        layers = best[1]
+        final = _evaluate(layers, head, xs, rule, point, check_idx)
     meta = {
-        "config": asdict(cfg),
+        # threads changes the speed only: left out, so that the file does not depend on it
+        "config": {k: v for k, v in asdict(cfg).items() if k != "threads"},
         "samples": len(samples),
         **sample_origins(samples),
         "train_samples": int(train.sum()),
@@ -186,26 +201,21 @@ def train_fnn(
         "warm_start": init is not None,
         **{k: float(v) for k, v in final.items()},
     }
-    return export(net, head.name, head.n_rules, mean, std, meta), history
+    return export(layers, head.name, head.n_rules, mean, std, meta), history
 
 
-@torch.no_grad()
-def _evaluate(net, head: _Head, xs, rule, point, idx) -> dict:
-    net.eval()
-    i = torch.from_numpy(idx)
-    out = net(xs[i])
-    loss = float(head.loss(out, rule[i], point[i]))
-    acc = float((head.predicted_rule(out) == rule[i]).float().mean())
-    _, pt = split_outputs(out, head.name, head.n_rules)
-    rmse = float(((pt - point[i]) ** 2).sum(dim=1).mean().sqrt())
+def _evaluate(layers: dense.Layers, head: _Head, xs, rule, point, idx) -> dict:
+    out = dense.forward(layers, xs[idx])[-1]
+    loss, _, se = head.loss(out, rule[idx], point[idx])
+    acc = int(np.count_nonzero(head.predicted_rule(out) == rule[idx])) / len(idx)
+    rmse = math.sqrt(math.fsum(se) / len(idx))
     return {"val_loss": loss, "val_type_accuracy": acc, "val_point_rmse": rmse}
 
 
-def export(net: nn.Sequential, head: str, n_rules: int, mean, std, meta: dict) -> MLPPolicy:
-    """The numpy policy of a torch network (``head`` "classify" or "regress")."""
-    linears = [m for m in net if isinstance(m, nn.Linear)]
-    weights = tuple(m.weight.detach().numpy().T.astype(np.float64) for m in linears)
-    biases = tuple(m.bias.detach().numpy().astype(np.float64) for m in linears)
+def export(layers: dense.Layers, head: str, n_rules: int, mean, std, meta: dict) -> MLPPolicy:
+    """The numpy policy of trained layers (``head`` "classify" or "regress")."""
+    weights = tuple(w.astype(np.float64) for w, _ in layers)
+    biases = tuple(b.astype(np.float64) for _, b in layers)
     return MLPPolicy(
         weights, biases, head, np.asarray(mean, float), np.asarray(std, float), n_rules, meta
     )

@@ -1,8 +1,9 @@
 """The evolution rounds a pipeline made (``data/evolve/r*/``) and which one to use.
 
-Each round's folder holds ``policy.npz`` and ``metrics.json`` (its row of Table 6 and its
-validation figures). ``best`` is the round with the highest validation ``score`` (ties to the
-later folder name), ``last`` the highest round number.
+Each round's folder holds ``policy.npz`` and ``summary.json`` (its row of Table 6 and its
+validation figures; the ``metrics.json`` beside it holds the few that DVC shows). ``best`` is
+the round with the highest validation ``score`` (ties to the later folder name), ``last`` the
+highest round number.
 """
 
 from __future__ import annotations
@@ -15,10 +16,10 @@ from freemesh.errors import InputError
 
 
 def read_rounds(evolve_dir: Path) -> list[tuple[Path, dict]]:
-    """Every evolution round's folder and its ``metrics.json``, in round order."""
+    """Every evolution round's folder and its ``summary.json``, in round order."""
     rounds = [
         (p.parent, yaml.safe_load(p.read_text()))
-        for p in sorted(Path(evolve_dir).glob("r*/metrics.json"))
+        for p in sorted(Path(evolve_dir).glob("r*/summary.json"))
     ]
     if not rounds:
         raise InputError(f"no evolution rounds under {evolve_dir}")
@@ -29,4 +30,4 @@ def choose_round(rounds: list[tuple[Path, dict]], select: str) -> Path:
     """The folder of the round to evaluate and ship: ``select`` is "best" or "last"."""
     if select == "last":
         return rounds[-1][0]
-    return max(rounds, key=lambda r: (r[1].get("score", 0.0), str(r[0] / "metrics.json")))[0]
+    return max(rounds, key=lambda r: (r[1].get("score", 0.0), str(r[0] / "summary.json")))[0]

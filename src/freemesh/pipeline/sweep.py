@@ -115,8 +115,8 @@ def run_job(cfg: DictConfig, job_dir: Path, root: Path, overrides: list[str]) ->
         r0 = job_dir / "data" / "evolve" / "r0"
         r0.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(job_dir / "data" / "fnn" / "policy.npz", r0 / "policy.npz")
-        fnn = json.loads((job_dir / "data" / "fnn" / "metrics.json").read_text())
-        (r0 / "metrics.json").write_text(json.dumps({"round": 0, **fnn}, indent=2))
+        fnn = json.loads((job_dir / "data" / "fnn" / "summary.json").read_text())
+        (r0 / "summary.json").write_text(json.dumps({"round": 0, **fnn}, indent=2))
     stage("evaluate", "--evolve", "data/evolve", "--out", "data/eval")
     return job_dir / "data" / "eval" / "metrics.json"
 

@@ -12,6 +12,7 @@ from freemesh.io.domain_files import load_domain
 from freemesh.io.episodes import write_meshes
 from freemesh.io.files import write_csv, write_json
 from freemesh.learn import a2c
+from freemesh.pipeline import headline
 from freemesh.pipeline.config import load_sections, plain
 from freemesh.pipeline.stages.common import stage_main
 from freemesh.pipeline.tracking import StageRun
@@ -41,7 +42,8 @@ def main() -> None:
         curve = pd.DataFrame([{k: v for k, v in r.items() if np.isscalar(v)} for r in records])
         write_csv(curve, args.out / "curve.csv")
         summary = a2c.summary(records)
-        write_json(summary, args.out / "metrics.json")
+        write_json(summary, args.out / "summary.json")
+        write_json(headline.a2c(summary), args.out / "metrics.json")
         run.log_series({f"a2c/{k}": list(enumerate(curve[k].astype(float))) for k in SERIES})
         run.log_metrics({f"a2c/{k}": float(v) for k, v in summary.items()})
         run.log_artifact(args.out / "curve.csv")

@@ -9,6 +9,7 @@ from freemesh.assess.baselines import gmsh_quad_mesh, load_as_given
 from freemesh.assess.metrics import mesh_quality
 from freemesh.io.files import write_json
 from freemesh.io.mesh_files import write_mesh
+from freemesh.pipeline import headline
 from freemesh.pipeline.config import load_sections, plain
 from freemesh.pipeline.stages.common import stage_main
 from freemesh.pipeline.tracking import StageRun
@@ -31,7 +32,7 @@ def main() -> None:
                 rows.append({"domain": domain.name, "method": method, **quality})
                 rows[-1]["seconds"] = mesh.meta["seconds"]
         write_json(rows, args.out / "per_domain.json")
-        # DVC metrics want flat numbers: the mean of every metric per method.
+        # The mean of every metric per method (summary.json); two of them head metrics.json.
         summary = {}
         for method in cfg.methods:
             mine = [r for r in rows if r["method"] == method]
@@ -43,7 +44,8 @@ def main() -> None:
             run.log_metrics(
                 {f"baselines/{method}/{k}": float(v) for k, v in summary[method].items()}
             )
-        write_json(summary, args.out / "metrics.json")
+        write_json(summary, args.out / "summary.json")
+        write_json(headline.baselines(summary), args.out / "metrics.json")
 
 
 if __name__ == "__main__":

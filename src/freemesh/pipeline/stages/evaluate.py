@@ -18,6 +18,7 @@ from freemesh.assess.report import write_report
 from freemesh.extraction.policy import MLPPolicy
 from freemesh.io.files import write_csv, write_json
 from freemesh.io.places import shared_dir
+from freemesh.pipeline import headline
 from freemesh.pipeline.config import load_sections, plain, read_raw
 from freemesh.pipeline.rounds import choose_round, read_rounds
 from freemesh.pipeline.stages.common import stage_main
@@ -72,8 +73,11 @@ def main() -> None:
         summary = {"policy_round": chosen.name}
         for method in avg.index:
             summary[method] = {k: float(avg.loc[method, k]) for k in SUMMARY_KEYS}
-        write_json(summary, args.out / "metrics.json")
+        write_json(summary, args.out / "summary.json")
         fm = rows[(rows["method"] == "freemesh") & rows["ok"]]
+        ours = avg.loc["freemesh"] if "freemesh" in avg.index else None
+        number = next(m.get("round", 0) for path, m in rounds if path == chosen)
+        write_json(headline.evaluate(ours, len(fm), number), args.out / "metrics.json")
         per_domain = [*SEVEN, "first_choice_rate", "attempt", "fe_l2_error", "fe_h1_error"]
         run.log_metrics(
             {

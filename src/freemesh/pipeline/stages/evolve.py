@@ -17,6 +17,7 @@ from freemesh.extraction.policy import MLPPolicy
 from freemesh.io.domain_files import load_domain
 from freemesh.io.files import write_json, write_parquet
 from freemesh.learn.evolve import evolution_domains, evolve_round
+from freemesh.pipeline import headline
 from freemesh.pipeline.config import load_sections, plain
 from freemesh.pipeline.stages.common import stage_main
 from freemesh.pipeline.tracking import StageRun
@@ -55,7 +56,8 @@ def main() -> None:
         )
         policy.save(args.out / "policy.npz")
         write_parquet(samples, args.out / "samples.parquet")
-        write_json(record, args.out / "metrics.json")
+        write_json(record, args.out / "summary.json")
+        write_json(headline.evolve(record), args.out / "metrics.json")
         run.log_metrics({f"evolve/{k}": float(v) for k, v in record.items()}, step=args.round)
 
 

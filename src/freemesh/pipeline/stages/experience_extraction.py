@@ -11,6 +11,7 @@ import pandas as pd
 from freemesh.io.episodes import read_meshes
 from freemesh.io.files import write_csv, write_json, write_parquet
 from freemesh.learn.experience import samples_from_episodes
+from freemesh.pipeline import headline
 from freemesh.pipeline.config import load_sections, plain
 from freemesh.pipeline.stages.common import stage_main
 from freemesh.pipeline.tracking import StageRun
@@ -36,7 +37,8 @@ def main() -> None:
             "mean_quality": float(np.mean(samples["quality"])) if len(samples) else 0.0,
         }
         types = {str(k): int(v) for k, v in samples["type"].value_counts().items()}
-        write_json(metrics | {"type_counts": types}, args.out / "metrics.json")
+        write_json(metrics | {"type_counts": types}, args.out / "summary.json")
+        write_json(headline.samples(len(samples)), args.out / "metrics.json")
         run.log_metrics({f"extraction/{k}": float(v) for k, v in metrics.items()})
         run.log_artifact(args.out / "episodes.csv")
 

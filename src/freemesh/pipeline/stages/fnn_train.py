@@ -10,6 +10,7 @@ import pandas as pd
 from freemesh.errors import ConfigError
 from freemesh.io.files import write_csv, write_json
 from freemesh.learn.fnn import train_fnn
+from freemesh.pipeline import headline
 from freemesh.pipeline.config import load_sections, plain
 from freemesh.pipeline.stages.common import stage_main
 from freemesh.pipeline.tracking import StageRun
@@ -33,7 +34,8 @@ def main() -> None:
         policy.save(args.out / "policy.npz")
         write_csv(pd.DataFrame(history), args.out / "history.csv")
         final = {k: v for k, v in policy.meta.items() if k != "config"}
-        write_json(final, args.out / "metrics.json")
+        write_json(final, args.out / "summary.json")
+        write_json(headline.fnn(final), args.out / "metrics.json")
         run.log_series(
             {
                 f"fnn/{k}": [(h["epoch"], h[k]) for h in history]
