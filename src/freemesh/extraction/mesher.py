@@ -49,7 +49,7 @@ from typing import Literal
 import numpy as np
 
 from freemesh.errors import MeshingError
-from freemesh.extraction import closures, rules, vertex_search
+from freemesh.extraction import closures, rules, step_kernels, step_loop, vertex_search
 from freemesh.extraction.dead_ends import DeadEnds
 from freemesh.extraction.front import Front, Vertex
 from freemesh.extraction.policy import Policy
@@ -60,6 +60,10 @@ from freemesh.geom.domain import Domain
 from freemesh.geom.mesh import Mesh
 from freemesh.geom.sizefield import SizeField
 from freemesh.io.progress import counter
+
+#: Which step loop meshes: "compiled" (:mod:`freemesh.extraction.step_kernels`) or "python"
+#: (the loop below, kept to compare the two in one process).
+STEP_LOOP = "python"
 
 
 @dataclass(frozen=True)
@@ -299,27 +303,43 @@ def extract_all(
     depth = 1
     search_until = 0
     dead = None if plain else DeadEnds()
+    compiled = None
+    if STEP_LOOP == "compiled" and step_loop.usable(policy, cfg):
+        compiled = step_loop.StepLoop(policy, cfg, sizes, (best_offsets, offsets), max_steps)
     while not front.done:
-        stats.steps += 1
-        if bar is not None and not stats.steps % 512:
-            bar.update(len(front.elements) - bar.n)
-        if stats.checks > stats.budget or stats.steps > max_steps:
-            # Out of work: every loop left closes by quadrangulation, which always exists.
-            if not plain and _quadrangulate_all(front, cfg.tolerances, keys, stats):
-                dead.clear()
-                continue
-            why = f"gave up after {stats.checks} validity checks and {stats.steps} steps"
-            raise _stuck(front, stats, why)
-        banned = bans.get(len(front.elements), set())
-        cand = closures.small_loop_closure(front, cfg.tolerances, banned)
-        if cand is None and plain:
-            cand = _plain_step(front, policy, cfg, stats, sizes)
+        # The ordinary steps compiled, as many as need no Python; FAILED: the last one is
+        # spent and found nothing, the fallbacks below come next.
+        resumed = False
+        if compiled is not None:
+            made = len(front.elements)
+            resumed = compiled.run(front, stats, dead, keys, bans, bar) == step_kernels.FAILED
+            if len(front.elements) > max(made, max(bans, default=-1)):
+                depth = 1
+            if front.done:
+                break
+        if resumed:
+            banned, cand = set(), None
+        else:
+            stats.steps += 1
+            if bar is not None and not stats.steps % 512:
+                bar.update(len(front.elements) - bar.n)
+            if stats.checks > stats.budget or stats.steps > max_steps:
+                # Out of work: every loop left closes by quadrangulation, which always exists.
+                if not plain and _quadrangulate_all(front, cfg.tolerances, keys, stats):
+                    dead.clear()
+                    continue
+                why = f"gave up after {stats.checks} validity checks and {stats.steps} steps"
+                raise _stuck(front, stats, why)
+            banned = bans.get(len(front.elements), set())
+            cand = closures.small_loop_closure(front, cfg.tolerances, banned)
+            if cand is None and plain:
+                cand = _plain_step(front, policy, cfg, stats, sizes)
+                if cand is None:
+                    raise _stuck(front, stats, "stuck: no valid quad of the policy at any vertex")
             if cand is None:
-                raise _stuck(front, stats, "stuck: no valid quad of the policy at any vertex")
-        if cand is None:
-            step_cfg = cfg if stats.steps >= search_until else replace(cfg, choose="best")
-            rings = (best_offsets if step_cfg.choose == "best" else offsets, offsets)
-            cand = _step(front, policy, step_cfg, rings, stats, banned, sizes, dead)
+                step_cfg = cfg if stats.steps >= search_until else replace(cfg, choose="best")
+                rings = (best_offsets if step_cfg.choose == "best" else offsets, offsets)
+                cand = _step(front, policy, step_cfg, rings, stats, banned, sizes, dead)
         if cand is None:
             stats.relaxed += 1
             cfg_relaxed = replace(cfg, tolerances=relaxed)

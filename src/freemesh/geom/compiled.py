@@ -30,6 +30,7 @@ KERNEL_FILES = (
     "extraction/kernels.py",
     "extraction/validity_kernels.py",
     "extraction/candidate_kernels.py",
+    "extraction/step_kernels.py",
     "extraction/cleanup_kernels.py",
     "extraction/cleanup_search.py",
     "extraction/smoothing.py",

@@ -1,0 +1,450 @@
+"""The mesher's ordinary steps in compiled code: many steps per call, not one.
+
+:func:`run` makes the steps of :func:`freemesh.extraction.mesher.extract_all` that need no
+Python — the reference vertices by angle (dead ends passed over), at each the state ``S_t``,
+the policy's forward pass and rule order, every candidate proposed, tested and scored
+(:func:`freemesh.extraction.candidate_kernels.vertex_candidates`), the winner cut off the front,
+the dead ends marked and revived — until something rare needs the Python loop: a loop of four
+or six vertices to close, a step that finds no candidate (the fallbacks), a banned choice, the
+work bound spent or the progress bar due. It returns why (:data:`DONE` .. :data:`FAILED`); the
+decisions and the floats are those of the Python step (``vertex_search``, ``Front.cut``,
+``DeadEnds``), so a mesh is the same whichever loop made it.
+
+The state is one :class:`StepState` (a numba StructRef): the front as typed lists of loop
+arrays (ids, points, angles; the Python loop each came from, ``-1`` for a new one; whether it is
+known not to close), the node array with its capacity, the cuts made (their elements and
+candidates), the last :data:`HISTORY` old loops for undo, the dead ends and the settings.
+:mod:`freemesh.extraction.step_loop` loads it from a ``Front`` and writes the result back.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+from numba.core import types
+from numba.experimental import structref
+
+from freemesh.extraction.candidate_kernels import vertex_candidates
+from freemesh.extraction.kernels import loop_angles, mlp_forward, observe, spliced_angles
+from freemesh.extraction.validity_kernels import remaining_loops
+from freemesh.geom.compiled import kernel
+from freemesh.geom.sizefield import grid_value
+
+#: Why :func:`run` returned: the front is empty; the progress bar is due; the work bound is
+#: spent; a choice is banned at this level; a small loop may close; the step found nothing.
+DONE, BAR, WORK, BANNED, SMALL, FAILED = range(6)
+#: Slots of ``cnt``.
+N_NODES, STEPS, CHECKS, FIRST, FALLBACKS, R0, N_NEW, N_DEAD, N_CUTS = 0, 1, 2, 3, 4, 5, 9, 10, 11
+N_COUNTERS = 12
+#: Slots of ``ip``: vertices per step, search vertices, check budget, step bound, progress bar.
+VPS, SEARCH, BUDGET, MAX_STEPS, HAS_BAR, N_ELEMENTS = range(6)
+#: Slots of ``fp``: quality floor, size pull, size / valence / front size weights, size field.
+FLOOR, PULL, SIZE_W, VALENCE_W, FRONT_W, HAS_SIZES = range(6)
+#: Old loops kept for undo (:data:`freemesh.extraction.front.UNDO_DEPTH`).
+HISTORY = 64
+#: Radius of the fan sectors (:data:`freemesh.extraction.state.FAN_RADIUS`).
+FAN_RADIUS = 3.0
+#: Margin on a dead end's reach (:data:`freemesh.extraction.dead_ends.REACH_MARGIN`).
+REACH_MARGIN = 1.25
+_CHAIN = np.array([[1, 1], [1, 2], [2, 1], [0, 1]], dtype=np.int64)
+
+
+@structref.register
+class StepStateType(types.StructRef):
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class StepState(structref.StructRefProxy):
+    """The front and settings of :func:`run` (module docstring); fields :data:`FIELDS`."""
+
+
+FIELDS = (
+    # the front
+    "nodes", "incident", "regular", "ids", "pts", "angles", "origin", "noclose",
+    # counters and settings
+    "cnt", "ip", "fp", "tol", "bans", "best_off", "off",
+    # the policy (flat layers, layer sizes, input mean and std, [head, rules]) and size field
+    "params", "sizes", "mean", "std", "head", "grid", "gridp",
+    # scratch of vertex_candidates
+    "quads", "info", "rewards",
+    # the cuts made: elements, [loop, position, rule, other 0, other 1], quads; undo history
+    "el", "rec", "rquads", "h_ids", "h_angles", "h_meta",
+    # dead ends
+    "floor", "full", "dnodes", "dwhere",
+)  # fmt: skip
+structref.define_proxy(StepState, StepStateType, list(FIELDS))
+
+
+# ---------------------------------------------------------------------------------- loading
+
+
+@kernel
+def load_loops(st, angles, ids, starts, noclose) -> None:
+    """The front's loops from :meth:`Front.joined` (angles, ids, starts) into ``st``."""
+    for j in range(len(starts) - 1):
+        a, b = starts[j], starts[j + 1]
+        lid = ids[a:b].copy()
+        st.ids.append(lid)
+        st.pts.append(st.nodes[lid])
+        st.angles.append(angles[a:b].copy())
+        st.origin.append(j)
+        st.noclose.append(noclose[j])
+    for _ in range(HISTORY):
+        st.h_ids.append(ids[:0].copy())
+        st.h_angles.append(angles[:0].copy())
+
+
+@kernel
+def joined(st):
+    """Every loop's ids and angles end to end, the loops' starts and where each came from."""
+    m = len(st.ids)
+    starts = np.zeros(m + 1, dtype=np.int64)
+    origin = np.empty(m, dtype=np.int64)
+    for j in range(m):
+        starts[j + 1] = starts[j] + len(st.ids[j])
+        origin[j] = st.origin[j]
+    ids = np.empty(starts[m], dtype=np.int64)
+    angles = np.empty(starts[m])
+    for j in range(m):
+        ids[starts[j] : starts[j + 1]] = st.ids[j]
+        angles[starts[j] : starts[j + 1]] = st.angles[j]
+    return ids, angles, starts, origin
+
+
+@kernel
+def results(st):
+    """What Python reads back: ``cnt``, the node array with ``incident`` and ``regular``, the
+    cuts (``el``, ``rec``, ``rquads``), the undo entries (``h_meta``) and the dead ends."""
+    return (
+        st.cnt, st.nodes, st.incident, st.regular, st.el, st.rec, st.rquads, st.h_meta,
+        st.floor, st.full, st.dnodes, st.dwhere,
+    )  # fmt: skip
+
+
+@kernel
+def history_loop(st, slot: int):
+    """The ids and angles of the old loop of undo entry ``slot``."""
+    return st.h_ids[slot], st.h_angles[slot]
+
+
+# ---------------------------------------------------------------------------------- the loop
+
+
+@kernel
+def run(st) -> int:
+    """Steps until the front is empty or Python is needed; why it stopped (:data:`DONE` ..)."""
+    while len(st.ids) > 0:
+        why = _blocked(st)
+        if why != DONE:
+            return why
+        st.cnt[STEPS] += 1
+        c, k, i = _step(st)
+        if c < 0:
+            return FAILED
+        _apply(st, c, k, i)
+    return DONE
+
+
+@kernel
+def _blocked(st) -> int:
+    """What the Python loop must do before the next step (:data:`DONE`: nothing)."""
+    cnt, ip = st.cnt, st.ip
+    steps = cnt[STEPS] + 1
+    if ip[HAS_BAR] != 0 and steps % 512 == 0:
+        return BAR
+    if cnt[CHECKS] > ip[BUDGET] or steps > ip[MAX_STEPS]:
+        return WORK
+    level = ip[N_ELEMENTS] + cnt[N_NEW]
+    for b in st.bans:
+        if b == level:
+            return BANNED
+    for j in range(len(st.ids)):
+        n = len(st.ids[j])
+        if (n == 4 or n == 6) and not st.noclose[j]:
+            return SMALL
+    return DONE
+
+
+@kernel
+def _step(st):
+    """``mesher._step`` for ``choose: best`` with no bans: the first ``vertices_per_step``
+    vertices by angle with the quality floor, then the search with none. ``(candidate,
+    loop, position)``, candidate -1 if none."""
+    cnt, ip = st.cnt, st.ip
+    tried_k, tried_i = _lowest(st, ip[VPS], 1 if cnt[N_DEAD] > 0 else 0)
+    for t in range(len(tried_k)):
+        c = _at_vertex(st, tried_k[t], tried_i[t], st.fp[FLOOR], False)
+        if c >= 0:
+            cnt[FIRST if c == 0 else FALLBACKS] += 1
+            return c, tried_k[t], tried_i[t]
+    cnt[FALLBACKS] += 1
+    ks, is_ = _lowest(st, ip[SEARCH] + len(tried_k), 2 if cnt[N_DEAD] > 0 else 0)
+    count = 0
+    for t in range(len(ks)):
+        seen = False
+        for u in range(len(tried_k)):
+            if tried_k[u] == ks[t] and tried_i[u] == is_[t]:
+                seen = True
+        if seen:
+            continue
+        if cnt[CHECKS] > ip[BUDGET] or count >= ip[SEARCH]:
+            return -1, -1, -1
+        count += 1
+        c = _at_vertex(st, ks[t], is_[t], 0.0, True)
+        if c >= 0:
+            return c, ks[t], is_[t]
+    return -1, -1, -1
+
+
+@kernel
+def _lowest(st, n: int, skip: int):
+    """``Front.lowest_vertices``: the ``n`` vertices of least angle (ties to the lower loop,
+    then position), those at nodes flagged dead passed over (``skip`` 1: the floor's flags,
+    2: the full search's, 0: none)."""
+    flags = st.floor if skip == 1 else st.full
+    best = np.full(max(n, 1), np.inf)
+    at_k = np.full(max(n, 1), -1)
+    at_i = np.full(max(n, 1), -1)
+    if n <= 0:
+        return at_k[:0], at_i[:0]
+    for k in range(len(st.ids)):
+        ids, angles = st.ids[k], st.angles[k]
+        for i in range(len(ids)):
+            v = angles[i]
+            if not np.isfinite(v) or (at_k[n - 1] >= 0 and v >= best[n - 1]):
+                continue
+            if skip != 0 and ids[i] < len(flags) and flags[ids[i]]:
+                continue
+            s = n - 1
+            while s > 0 and (at_k[s - 1] < 0 or best[s - 1] > v):
+                best[s], at_k[s], at_i[s] = best[s - 1], at_k[s - 1], at_i[s - 1]
+                s -= 1
+            best[s], at_k[s], at_i[s] = v, k, i
+    count = 0
+    while count < n and at_k[count] >= 0:
+        count += 1
+    return at_k[:count], at_i[:count]
+
+
+# ---------------------------------------------------------------------------------- a vertex
+
+
+@kernel
+def policy_order(st, state: np.ndarray):
+    """The policy's rule order and local point for one state (``MLPPolicy.rule_order``)."""
+    out = mlp_forward((state - st.mean) / st.std, st.params, st.sizes)
+    n_rules = st.head[1]
+    if st.head[0] == 0:  # classify: rule logits, then the point
+        order = np.argsort(-out[:n_rules], kind="mergesort")
+        return order.astype(np.int64), out[n_rules : n_rules + 2].copy()
+    order = np.argsort(np.abs(np.arange(n_rules) - out[0]), kind="mergesort")
+    return order.astype(np.int64), out[1:3].copy()
+
+
+@kernel
+def _at_vertex(st, k: int, i: int, floor: float, wide: bool) -> int:
+    """``vertex_search.at_vertex`` with ``choose: best`` and no bans: the winning candidate's
+    row in the scratch (-1 if none, and the vertex marked dead)."""
+    pts, ids, angles = st.pts[k], st.ids[k], st.angles[k]
+    out = observe(pts, i, angles[i], FAN_RADIUS)
+    scale = out[20]
+    target = scale
+    if st.fp[HAS_SIZES] != 0.0:
+        gp = st.gridp
+        target = grid_value(st.grid, gp[0], gp[1], gp[2], out[16], out[17])
+        if st.fp[PULL] != 0.0:
+            scale = scale ** (1.0 - st.fp[PULL]) * target ** st.fp[PULL]
+    order, point = policy_order(st, out[:16])
+    frame = np.array([out[16], out[17], out[18], out[19], scale])
+    fp = st.fp
+    count = vertex_candidates(
+        st.nodes[: st.cnt[N_NODES]], pts, ids, angles, i, order, point, frame,
+        st.off if wide else st.best_off, True, floor, st.tol, st.quads, st.info, st.rewards,
+        True, target, fp[SIZE_W], st.incident, st.regular, fp[VALENCE_W], fp[FRONT_W],
+    )  # fmt: skip
+    st.cnt[CHECKS] += count
+    for c in range(count):
+        if st.info[c, 3] == 0:
+            return c
+    _mark(st, k, i, floor <= 0.0, scale, point)
+    return -1
+
+
+# ---------------------------------------------------------------------------------- dead ends
+
+
+@kernel
+def _mark(st, k: int, i: int, full: bool, unit: float, point: np.ndarray) -> None:
+    """``DeadEnds.mark``: vertex ``(k, i)`` dead, with the reach of its candidates."""
+    pts, ids = st.pts[k], st.ids[k]
+    n = len(pts)
+    edges = np.empty(4)
+    for t in range(4):
+        a, b = (i + t - 2) % n, (i + t - 1) % n
+        edges[t] = math.hypot(pts[a, 0] - pts[b, 0], pts[a, 1] - pts[b, 1])
+    reach = max(
+        3.0 * edges[2],
+        edges[0] + edges[1],
+        edges[2] + edges[3],
+        unit * (math.hypot(point[0], point[1]) + 0.6),
+        2.0 * unit,
+    )
+    node = ids[i]
+    if node >= len(st.floor):
+        size = max(2 * len(st.floor), node + 1)
+        floor = np.zeros(size, dtype=np.bool_)
+        fullf = np.zeros(size, dtype=np.bool_)
+        floor[: len(st.floor)] = st.floor
+        fullf[: len(st.full)] = st.full
+        st.floor, st.full = floor, fullf
+    st.floor[node] = True
+    st.full[node] = st.full[node] or full
+    m = st.cnt[N_DEAD]
+    if m == len(st.dnodes):
+        dnodes = np.empty(2 * m + 8, dtype=np.int64)
+        dwhere = np.empty((2 * m + 8, 3))
+        dnodes[:m], dwhere[:m] = st.dnodes[:m], st.dwhere[:m]
+        st.dnodes, st.dwhere = dnodes, dwhere
+    st.dnodes[m] = node
+    st.dwhere[m, 0], st.dwhere[m, 1], st.dwhere[m, 2] = pts[i, 0], pts[i, 1], REACH_MARGIN * reach
+    st.cnt[N_DEAD] = m + 1
+
+
+@kernel
+def _touch(st, quad: np.ndarray) -> None:
+    """``DeadEnds.touch``: every dead vertex within reach of the cut ``quad`` alive again."""
+    m = st.cnt[N_DEAD]
+    if m == 0:
+        return
+    lo0, lo1 = quad[:, 0].min(), quad[:, 1].min()
+    hi0, hi1 = quad[:, 0].max(), quad[:, 1].max()
+    w = st.dwhere
+    near = False
+    for t in range(m):
+        dx = max(max(lo0 - w[t, 0], w[t, 0] - hi0), 0.0)
+        dy = max(max(lo1 - w[t, 1], w[t, 1] - hi1), 0.0)
+        if dx * dx + dy * dy <= w[t, 2] * w[t, 2]:
+            st.floor[st.dnodes[t]] = False
+            st.full[st.dnodes[t]] = False
+            near = True
+    if not near:
+        return
+    kept = 0
+    for t in range(m):  # a node revived anywhere is gone from every row
+        if st.floor[st.dnodes[t]]:
+            st.dnodes[kept] = st.dnodes[t]
+            w[kept] = w[t]
+            kept += 1
+    st.cnt[N_DEAD] = kept
+
+
+# ---------------------------------------------------------------------------------- the cut
+
+
+@kernel
+def _apply(st, c: int, k: int, i: int) -> None:
+    """Candidate ``c`` of vertex ``(k, i)`` cut off, recorded, and the dead ends touched."""
+    quad = st.quads[c].copy()
+    row = st.info[c]
+    t = st.cnt[N_NEW]
+    if t == len(st.el):
+        el = np.empty((2 * t + 16, 4), dtype=np.int64)
+        rec = np.empty((2 * t + 16, 5), dtype=np.int64)
+        rquads = np.empty((2 * t + 16, 4, 2))
+        el[:t], rec[:t], rquads[:t] = st.el[:t], st.rec[:t], st.rquads[:t]
+        st.el, st.rec, st.rquads = el, rec, rquads
+    st.rec[t, 0], st.rec[t, 1], st.rec[t, 2] = k, i, row[0]
+    st.rec[t, 3], st.rec[t, 4] = row[1], row[2]
+    st.rquads[t] = quad
+    st.cnt[R0 + row[0]] += 1
+    _cut(st, k, i, row, quad)
+    _touch(st, quad)
+
+
+@kernel
+def _cut(st, k: int, i: int, row: np.ndarray, quad: np.ndarray) -> None:
+    """``Front.cut`` of the quad of ``row`` (``[rule, other 0, other 1, ..]``) at ``(k, i)``."""
+    ids = st.ids[k]
+    n = len(ids)
+    before, after = _CHAIN[row[0], 0], _CHAIN[row[0], 1]
+    length = before + after + 1
+    start = (i - before) % n
+    t = st.cnt[N_NEW]
+    for j in range(length):
+        st.el[t, j] = ids[(start + j) % n]
+    others = np.empty(4 - length, dtype=np.int64)
+    existing = np.empty(4 - length, dtype=np.bool_)
+    fresh = 0
+    for j in range(4 - length):
+        existing[j] = row[1 + j] >= 0
+        if existing[j]:
+            others[j] = row[1 + j]
+        else:
+            others[j] = _add_node(st, quad[length + j, 0], quad[length + j, 1])
+            fresh += 1
+        st.el[t, length + j] = others[j]
+    for j in range(4):
+        st.incident[st.el[t, j]] += 1
+    st.cnt[N_NEW] = t + 1
+    flat, lengths = remaining_loops(ids, start, length, others, existing)
+    old_angles = st.angles[k]
+    slot = st.cnt[N_CUTS] % HISTORY
+    st.h_ids[slot], st.h_angles[slot] = ids, old_angles
+    h = st.h_meta[slot]
+    h[0], h[1], h[2], h[3] = k, len(lengths), fresh, st.origin[k]
+    st.cnt[N_CUTS] += 1
+    _replace_loop(st, k, flat, lengths, fresh == 4 - length)
+    if len(lengths) == 1 and fresh == 4 - length:
+        # No split: only the run's ends and the new corners turn anew (Front.cut).
+        st.angles[k] = spliced_angles(st.pts[k], old_angles, (start + length - 1) % n, n - length + 2)
+
+
+@kernel
+def _replace_loop(st, k: int, flat: np.ndarray, lengths: np.ndarray, spliced: bool) -> None:
+    """Loop ``k`` replaced by the loops ``flat`` holds end to end (their angles computed unless
+    ``spliced``: the caller splices them)."""
+    st.ids.pop(k)
+    st.pts.pop(k)
+    st.angles.pop(k)
+    st.origin.pop(k)
+    st.noclose.pop(k)
+    at = 0
+    for t in range(len(lengths)):
+        lid = flat[at : at + lengths[t]].copy()
+        at += lengths[t]
+        pts = st.nodes[lid]
+        st.ids.insert(k + t, lid)
+        st.pts.insert(k + t, pts)
+        st.angles.insert(k + t, pts[:0, 0].copy() if spliced else loop_angles(pts))
+        st.origin.insert(k + t, -1)
+        st.noclose.insert(k + t, False)
+
+
+@kernel
+def _add_node(st, x: float, y: float) -> int:
+    """``Front.add_node``: the node array doubles (at least 16) when full."""
+    n = st.cnt[N_NODES]
+    if n == len(st.nodes):
+        grown = np.empty((max(16, 2 * n), 2))
+        grown[:n] = st.nodes[:n]
+        st.nodes = grown
+        extra = len(grown) - len(st.incident)
+        incident = np.zeros(len(st.incident) + extra, dtype=np.int64)
+        regular = np.full(len(st.regular) + extra, 4, dtype=np.int64)
+        incident[: len(st.incident)] = st.incident
+        regular[: len(st.regular)] = st.regular
+        st.incident, st.regular = incident, regular
+    st.nodes[n, 0], st.nodes[n, 1] = x, y
+    st.cnt[N_NODES] = n + 1
+    return n
+
+
+if nb.config.DISABLE_JIT:  # NUMBA_DISABLE_JIT=1: the kernels as plain Python
+
+    class StepState:  # type: ignore[no-redef]
+        def __init__(self, *fields):
+            for name, value in zip(FIELDS, fields, strict=True):
+                setattr(self, name, value)

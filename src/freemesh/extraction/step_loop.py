@@ -1,0 +1,162 @@
+"""The Python side of the compiled step loop (:mod:`freemesh.extraction.step_kernels`): a
+``Front``, the dead ends and the mesher's counters loaded into a :class:`StepState`, the
+compiled steps run, and their cuts written back (loops, elements, undo history, the candidates
+the backtracking bans are keyed by), so that the Python loop of
+:func:`freemesh.extraction.mesher.extract_all` carries on as if it had made them itself.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import types
+from numba.typed import List
+
+from freemesh.extraction import step_kernels as sk
+from freemesh.extraction.candidate_kernels import candidate_capacity
+from freemesh.extraction.dead_ends import DeadEnds
+from freemesh.extraction.front import Front, Loop
+from freemesh.extraction.policy import MLPPolicy
+from freemesh.extraction.rules import CHAIN, Candidate, Rule
+from freemesh.extraction.vertex_search import _tolerance_array
+
+
+def usable(policy, cfg) -> bool:
+    """Whether the compiled steps make the same choices as the Python ones for these settings:
+    an MLP policy, the ``full`` fallback, ``choose: best``, least angle anywhere."""
+    return (
+        isinstance(policy, MLPPolicy)
+        and cfg.fallback == "full"
+        and cfg.choose == "best"
+        and not cfg.smallest_loop_first
+    )
+
+
+class StepLoop:
+    """The settings of one meshing pass, and :meth:`run` to make its ordinary steps."""
+
+    def __init__(self, policy: MLPPolicy, cfg, sizes, offsets: tuple, max_steps: int):
+        best, wide = offsets
+        self.max_steps = max_steps
+        self.tol = _tolerance_array(cfg.tolerances)
+        self.tolerances = cfg.tolerances
+        self.fp = np.array(
+            [
+                cfg.quality_floor, cfg.size_pull, cfg.size_weight, cfg.valence_weight,
+                cfg.front_size_weight, 1.0 if sizes is not None else 0.0,
+            ]
+        )  # fmt: skip
+        self.ip = (cfg.vertices_per_step, cfg.search_vertices)
+        self.offsets = (np.ascontiguousarray(best[1:]), np.ascontiguousarray(wide[1:]))
+        head = 0 if policy.head == "classify" else 1
+        self.policy = (
+            policy._params,
+            policy._sizes,
+            np.asarray(policy.mean, dtype=np.float64),
+            np.asarray(policy.std, dtype=np.float64),
+            np.array([head, policy.n_rules], dtype=np.int64),
+        )
+        if sizes is not None:
+            self.grid = (np.ascontiguousarray(sizes.grid, dtype=np.float64),
+                         np.array([sizes.x0, sizes.y0, sizes.cell]))  # fmt: skip
+        else:
+            self.grid = (np.zeros((2, 2)), np.zeros(3))
+        cap = candidate_capacity(max(len(best), len(wide)) - 1)
+        self.scratch = (np.empty((cap, 4, 2)), np.empty((cap, 4), np.int64), np.empty(cap))
+
+    def run(self, front: Front, stats, dead: DeadEnds, keys: list, bans: dict, bar) -> int:
+        """Compiled steps on ``front`` until Python is needed; why they stopped
+        (:data:`freemesh.extraction.step_kernels.DONE` ..). With ``FAILED`` the last step
+        found no candidate (its search is spent: the fallbacks come next)."""
+        st = self._load(front, stats, dead, bans, bar)
+        why = sk.run(st)
+        self._store(st, front, stats, dead, keys)
+        return why
+
+    def _load(self, front: Front, stats, dead: DeadEnds, bans: dict, bar) -> sk.StepState:
+        cnt = np.zeros(sk.N_COUNTERS, dtype=np.int64)
+        cnt[sk.N_NODES], cnt[sk.STEPS], cnt[sk.CHECKS] = front.n_nodes, stats.steps, stats.checks
+        cnt[sk.FIRST], cnt[sk.FALLBACKS], cnt[sk.N_DEAD] = (
+            stats.first_choice, stats.fallbacks, len(dead._nodes),
+        )  # fmt: skip
+        ip = np.array(
+            [*self.ip, stats.budget, self.max_steps, bar is not None, len(front.elements)],
+            dtype=np.int64,
+        )
+        tol = self.tolerances
+        noclose = np.array(
+            [lp.no_closure is tol or lp.no_closure == tol for lp in front.loops], dtype=np.bool_
+        )
+        st = sk.StepState(
+            front._nodes, front.incident, front.regular,
+            List.empty_list(types.int64[::1]), List.empty_list(types.float64[:, ::1]),
+            List.empty_list(types.float64[::1]), List.empty_list(types.int64),
+            List.empty_list(types.boolean),
+            cnt, ip, self.fp, self.tol, np.array(sorted(bans), dtype=np.int64), *self.offsets,
+            *self.policy, *self.grid, *self.scratch,
+            np.empty((0, 4), np.int64), np.empty((0, 5), np.int64), np.empty((0, 4, 2)),
+            List.empty_list(types.int64[::1]), List.empty_list(types.float64[::1]),
+            np.zeros((sk.HISTORY, 4), np.int64),
+            dead.floor, dead.full, np.ascontiguousarray(dead._nodes, dtype=np.int64),
+            np.ascontiguousarray(dead._where, dtype=np.float64).reshape(-1, 3),
+        )  # fmt: skip
+        angles, ids, starts = front.joined()
+        sk.load_loops(st, angles, ids, starts, noclose)
+        return st
+
+    def _store(self, st: sk.StepState, front: Front, stats, dead: DeadEnds, keys: list) -> None:
+        cnt, nodes, incident, regular, el, rec, rquads, h_meta, *flags = sk.results(st)
+        stats.steps, stats.checks = int(cnt[sk.STEPS]), int(cnt[sk.CHECKS])
+        stats.first_choice, stats.fallbacks = int(cnt[sk.FIRST]), int(cnt[sk.FALLBACKS])
+        for r in range(len(Rule)):
+            stats.rule_counts[r] += int(cnt[sk.R0 + r])
+        n_dead = int(cnt[sk.N_DEAD])
+        dead.floor, dead.full = flags[0], flags[1]
+        dead._nodes, dead._where = flags[2][:n_dead].copy(), flags[3][:n_dead].copy()
+        made = int(cnt[sk.N_NEW])
+        if made == 0:
+            return
+        front._nodes, front.n_nodes = nodes, int(cnt[sk.N_NODES])
+        front.incident, front.regular = incident, regular
+        old = front.loops
+        self._history(st, front, old, int(cnt[sk.N_CUTS]), h_meta)
+        ids, angles, starts, origin = sk.joined(st)
+        front.loops = [
+            old[o] if o >= 0 else _loop(front, ids[starts[j] : starts[j + 1]], angles, starts, j)
+            for j, o in enumerate(origin.tolist())
+        ]
+        front.elements.extend(map(tuple, el[:made].tolist()))
+        recs, quads = rec[:made].tolist(), rquads[:made].copy()
+        keys.extend(_candidate(r, q) for r, q in zip(recs, quads, strict=True))
+
+    @staticmethod
+    def _history(st, front: Front, old: list[Loop], n_cuts: int, meta: np.ndarray) -> None:
+        """The undo entries of the compiled cuts (the last ``HISTORY``), oldest first."""
+        for t in range(max(0, n_cuts - sk.HISTORY), n_cuts):
+            slot = t % sk.HISTORY
+            k, made, fresh, o = (int(x) for x in meta[slot])
+            if o >= 0:
+                lp = old[o]
+            else:
+                ids, angles = sk.history_loop(st, slot)
+                lp = Loop(ids, front._nodes)
+                lp._angles = angles
+            front.history.append((k, lp, made, fresh))
+
+
+def _loop(front: Front, ids: np.ndarray, angles: np.ndarray, starts: np.ndarray, j: int) -> Loop:
+    lp = Loop(ids, front._nodes)
+    lp._angles = angles[starts[j] : starts[j + 1]]
+    return lp
+
+
+def _candidate(rec: list[int], quad: np.ndarray) -> Candidate:
+    """The :class:`Candidate` of a compiled cut (as ``vertex_search._candidate`` makes it)."""
+    k, i, r, o0, o1 = rec
+    rule = Rule(r)
+    before, after = CHAIN[rule]
+    length = before + after + 1
+    size = sum(math.hypot(*(quad[j + 1] - quad[j])) for j in range(length - 1)) / (length - 1)
+    others = tuple(int(o) if o >= 0 else None for o in (o0, o1)[: 4 - length])
+    return Candidate(rule, (k, i), before, after, others, quad, size)
