@@ -303,7 +303,7 @@ def extract_all(
     depth = 1
     search_until = 0
     dead = None if plain else DeadEnds()
-    compiled = None
+    compiled, step_first = None, False
     if STEP_LOOP == "compiled" and step_loop.usable(policy, cfg):
         compiled = step_loop.StepLoop(policy, cfg, sizes, (best_offsets, offsets), max_steps)
     while not front.done:
@@ -312,7 +312,8 @@ def extract_all(
         resumed = False
         if compiled is not None:
             made = len(front.elements)
-            resumed = compiled.run(front, stats, dead, keys, bans, bar) == step_kernels.FAILED
+            why = compiled.run(front, stats, dead, keys, (bans, bar, step_first))
+            resumed, step_first = why == step_kernels.FAILED, False
             if len(front.elements) > max(made, max(bans, default=-1)):
                 depth = 1
             if front.done:
@@ -336,6 +337,9 @@ def extract_all(
                 cand = _plain_step(front, policy, cfg, stats, sizes)
                 if cand is None:
                     raise _stuck(front, stats, "stuck: no valid quad of the policy at any vertex")
+            if cand is None and compiled is not None and not banned:
+                step_first = True  # the compiled loop makes this step
+                continue
             if cand is None:
                 step_cfg = cfg if stats.steps >= search_until else replace(cfg, choose="best")
                 rings = (best_offsets if step_cfg.choose == "best" else offsets, offsets)
@@ -381,6 +385,8 @@ def extract_all(
             for _ in range(min(depth, len(front.history))):
                 front.undo()
                 last = keys.pop()
+            if isinstance(last, step_loop.CompiledCut):
+                last = last.candidate()
             if isinstance(last, Candidate):
                 last = rules.choice_key(front, last)
             level = len(front.elements)

@@ -82,8 +82,21 @@ structref.define_proxy(StepState, StepStateType, list(FIELDS))
 
 
 @kernel
-def load_loops(st, angles, ids, starts, noclose) -> None:
-    """The front's loops from :meth:`Front.joined` (angles, ids, starts) into ``st``."""
+def reload(st, loops, arrays, counters, dead) -> None:
+    """``st`` loaded anew from the Python side: ``loops`` the front's loops as
+    :meth:`Front.joined` gives them and whether each is known not to close ``(angles, ids,
+    starts, noclose)``, ``arrays`` its ``(nodes, incident, regular)``, ``counters`` ``(cnt,
+    ip, bans)`` and ``dead`` the dead ends ``(floor, full, nodes, where)``."""
+    angles, ids, starts, noclose = loops
+    st.nodes, st.incident, st.regular = arrays
+    st.cnt, st.ip, st.bans = counters
+    st.floor, st.full, st.dnodes, st.dwhere = dead
+    while len(st.ids) > 0:
+        st.ids.pop()
+        st.pts.pop()
+        st.angles.pop()
+        st.origin.pop()
+        st.noclose.pop()
     for j in range(len(starts) - 1):
         a, b = starts[j], starts[j + 1]
         lid = ids[a:b].copy()
@@ -92,7 +105,7 @@ def load_loops(st, angles, ids, starts, noclose) -> None:
         st.angles.append(angles[a:b].copy())
         st.origin.append(j)
         st.noclose.append(noclose[j])
-    for _ in range(HISTORY):
+    while len(st.h_ids) < HISTORY:
         st.h_ids.append(ids[:0].copy())
         st.h_angles.append(angles[:0].copy())
 
@@ -134,13 +147,17 @@ def history_loop(st, slot: int):
 
 
 @kernel
-def run(st) -> int:
-    """Steps until the front is empty or Python is needed; why it stopped (:data:`DONE` ..)."""
+def run(st, step_first: bool) -> int:
+    """Steps until the front is empty or Python is needed; why it stopped (:data:`DONE` ..).
+    ``step_first``: Python has begun the first step (counted it, found no small loop to
+    close), the search is left."""
     while len(st.ids) > 0:
-        why = _blocked(st)
-        if why != DONE:
-            return why
-        st.cnt[STEPS] += 1
+        if not step_first:
+            why = _blocked(st)
+            if why != DONE:
+                return why
+            st.cnt[STEPS] += 1
+        step_first = False
         c, k, i = _step(st)
         if c < 0:
             return FAILED

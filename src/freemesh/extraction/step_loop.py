@@ -39,6 +39,7 @@ class StepLoop:
     def __init__(self, policy: MLPPolicy, cfg, sizes, offsets: tuple, max_steps: int):
         best, wide = offsets
         self.max_steps = max_steps
+        self.state: sk.StepState | None = None
         self.tol = _tolerance_array(cfg.tolerances)
         self.tolerances = cfg.tolerances
         self.fp = np.array(
@@ -65,12 +66,15 @@ class StepLoop:
         cap = candidate_capacity(max(len(best), len(wide)) - 1)
         self.scratch = (np.empty((cap, 4, 2)), np.empty((cap, 4), np.int64), np.empty(cap))
 
-    def run(self, front: Front, stats, dead: DeadEnds, keys: list, bans: dict, bar) -> int:
+    def run(self, front: Front, stats, dead: DeadEnds, keys: list, state: tuple) -> int:
         """Compiled steps on ``front`` until Python is needed; why they stopped
-        (:data:`freemesh.extraction.step_kernels.DONE` ..). With ``FAILED`` the last step
-        found no candidate (its search is spent: the fallbacks come next)."""
+        (:data:`freemesh.extraction.step_kernels.DONE` ..). ``state`` is ``(bans, bar,
+        step_first)``: the mesher's bans, its progress bar (or None), and whether it has begun
+        the first step (:func:`freemesh.extraction.step_kernels.run`). With ``FAILED`` the
+        last step found no candidate (its search is spent: the fallbacks come next)."""
+        bans, bar, step_first = state
         st = self._load(front, stats, dead, bans, bar)
-        why = sk.run(st)
+        why = sk.run(st, step_first)
         self._store(st, front, stats, dead, keys)
         return why
 
@@ -88,22 +92,33 @@ class StepLoop:
         noclose = np.array(
             [lp.no_closure is tol or lp.no_closure == tol for lp in front.loops], dtype=np.bool_
         )
-        st = sk.StepState(
+        if self.state is None:
+            self.state = self._new(front)
+        angles, ids, starts = front.joined()
+        where = np.ascontiguousarray(dead._where, dtype=np.float64).reshape(-1, 3)
+        sk.reload(
+            self.state,
+            (angles, ids, starts, noclose),
+            (front._nodes, front.incident, front.regular),
+            (cnt, ip, np.array(sorted(bans), dtype=np.int64)),
+            (dead.floor, dead.full, np.ascontiguousarray(dead._nodes, np.int64), where),
+        )
+        return self.state
+
+    def _new(self, front: Front) -> sk.StepState:
+        return sk.StepState(
             front._nodes, front.incident, front.regular,
             List.empty_list(types.int64[::1]), List.empty_list(types.float64[:, ::1]),
             List.empty_list(types.float64[::1]), List.empty_list(types.int64),
             List.empty_list(types.boolean),
-            cnt, ip, self.fp, self.tol, np.array(sorted(bans), dtype=np.int64), *self.offsets,
-            *self.policy, *self.grid, *self.scratch,
+            np.zeros(sk.N_COUNTERS, np.int64), np.zeros(6, np.int64), self.fp, self.tol,
+            np.zeros(0, np.int64), *self.offsets, *self.policy, *self.grid, *self.scratch,
             np.empty((0, 4), np.int64), np.empty((0, 5), np.int64), np.empty((0, 4, 2)),
             List.empty_list(types.int64[::1]), List.empty_list(types.float64[::1]),
             np.zeros((sk.HISTORY, 4), np.int64),
-            dead.floor, dead.full, np.ascontiguousarray(dead._nodes, dtype=np.int64),
-            np.ascontiguousarray(dead._where, dtype=np.float64).reshape(-1, 3),
+            np.zeros(0, np.bool_), np.zeros(0, np.bool_), np.zeros(0, np.int64),
+            np.zeros((0, 3)),
         )  # fmt: skip
-        angles, ids, starts = front.joined()
-        sk.load_loops(st, angles, ids, starts, noclose)
-        return st
 
     def _store(self, st: sk.StepState, front: Front, stats, dead: DeadEnds, keys: list) -> None:
         cnt, nodes, incident, regular, el, rec, rquads, h_meta, *flags = sk.results(st)
@@ -128,7 +143,7 @@ class StepLoop:
         ]
         front.elements.extend(map(tuple, el[:made].tolist()))
         recs, quads = rec[:made].tolist(), rquads[:made].copy()
-        keys.extend(_candidate(r, q) for r, q in zip(recs, quads, strict=True))
+        keys.extend(CompiledCut(r, q) for r, q in zip(recs, quads, strict=True))
 
     @staticmethod
     def _history(st, front: Front, old: list[Loop], n_cuts: int, meta: np.ndarray) -> None:
@@ -151,12 +166,24 @@ def _loop(front: Front, ids: np.ndarray, angles: np.ndarray, starts: np.ndarray,
     return lp
 
 
-def _candidate(rec: list[int], quad: np.ndarray) -> Candidate:
-    """The :class:`Candidate` of a compiled cut (as ``vertex_search._candidate`` makes it)."""
-    k, i, r, o0, o1 = rec
-    rule = Rule(r)
-    before, after = CHAIN[rule]
-    length = before + after + 1
-    size = sum(math.hypot(*(quad[j + 1] - quad[j])) for j in range(length - 1)) / (length - 1)
-    others = tuple(int(o) if o >= 0 else None for o in (o0, o1)[: 4 - length])
-    return Candidate(rule, (k, i), before, after, others, quad, size)
+class CompiledCut:
+    """What :func:`freemesh.extraction.mesher.extract_all` keeps per element of a compiled
+    cut: its candidate, made (:meth:`candidate`) only when a backtrack bans it."""
+
+    __slots__ = ("quad", "rec")
+
+    def __init__(self, rec: list[int], quad: np.ndarray) -> None:
+        self.rec, self.quad = rec, quad
+
+    def candidate(self) -> Candidate:
+        """The :class:`Candidate` (as ``vertex_search._candidate`` makes it)."""
+        k, i, r, o0, o1 = self.rec
+        rule = Rule(r)
+        before, after = CHAIN[rule]
+        length = before + after + 1
+        quad = self.quad
+        size = sum(math.hypot(*(quad[j + 1] - quad[j])) for j in range(length - 1)) / (
+            length - 1
+        )
+        others = tuple(int(o) if o >= 0 else None for o in (o0, o1)[: 4 - length])
+        return Candidate(rule, (k, i), before, after, others, quad, size)
