@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from freemesh.extraction.kernels import corner_angle, nearest_vertices, snap_position
+from freemesh.extraction.kernels import ALL, corner_angle, nearest_vertices, snap_position
 from freemesh.extraction.validity_kernels import check_quad, remainder_ok
 from freemesh.geom.compiled import kernel
 from freemesh.geom.quality import quad_quality
@@ -43,10 +43,12 @@ def _propose(
     quad: np.ndarray,
     corner_ids: np.ndarray,
     corner_pos: np.ndarray,
+    near: np.ndarray,
 ) -> float:
     """:func:`freemesh.extraction.rules.propose` into ``quad`` and ``corner_ids`` (new points
     as -1 - j), the corners' positions in the loop into ``corner_pos`` (-1: a new point);
-    returns the local size (mean chain edge length)."""
+    returns the local size (mean chain edge length). ``near``: the positions a new point may
+    snap to (:func:`freemesh.extraction.kernels.snap_position`)."""
     n = len(pts)
     before, after = _CHAIN[rule, 0], _CHAIN[rule, 1]
     length = before + after + 1
@@ -73,7 +75,7 @@ def _propose(
             news[1, 0], news[1, 1] = px + quad[0, 0] - quad[1, 0], py + quad[0, 1] - quad[1, 1]
         count = 2
     for j in range(count):
-        at = snap_position(pts, ids, start, length, news[j, 0], news[j, 1], snap * size)
+        at = snap_position(pts, ids, start, length, news[j, 0], news[j, 1], snap * size, near)
         if at >= 0:
             quad[length + j, 0], quad[length + j, 1] = pts[at, 0], pts[at, 1]
             corner_ids[length + j] = ids[at]
@@ -82,6 +84,63 @@ def _propose(
             quad[length + j, 0], quad[length + j, 1] = news[j, 0], news[j, 1]
             corner_ids[length + j] = -1 - j
     return size
+
+
+#: Loops up to this long are tested against all their vertices and edges (:func:`near_sets`).
+NEAR_MIN = 24
+
+
+@kernel
+def near_sets(pts: np.ndarray, i: int, plan: np.ndarray, tol: np.ndarray):
+    """The loop positions a new point of the ``plan`` may snap to and the loop edges a
+    candidate quad may come near, in order: those in a box round every planned point (and
+    rule 3's second point) by the largest snap distance, and that box with the chain vertices
+    ``P_l2 .. P_r2`` by the largest gap. A superset of what the tests would look at, so the
+    results are those of a pass over the whole loop; for short loops, :data:`ALL`.
+
+    The local sizes are mean chain edge lengths of the four edges round ``P_0``, so their
+    largest is a bound for every rule's; the boxes are widened by a relative margin."""
+    n = len(pts)
+    if n <= NEAR_MIN:
+        return ALL, ALL
+    emax = 0.0
+    for t in range(-2, 2):
+        a, b = (i + t) % n, (i + t + 1) % n
+        emax = max(emax, math.hypot(pts[b, 0] - pts[a, 0], pts[b, 1] - pts[a, 1]))
+    lo_x, lo_y, hi_x, hi_y = np.inf, np.inf, -np.inf, -np.inf
+    p0x, p0y = pts[i, 0], pts[i, 1]
+    r1x, r1y = pts[(i + 1) % n, 0], pts[(i + 1) % n, 1]
+    for k in range(len(plan)):
+        xs = (plan[k, 1], plan[k, 3] if plan[k, 5] > 0.0 else plan[k, 1] + p0x - r1x)
+        ys = (plan[k, 2], plan[k, 4] if plan[k, 5] > 0.0 else plan[k, 2] + p0y - r1y)
+        count = 2 if int(plan[k, 0]) == 3 else 1
+        for c in range(count):
+            lo_x, hi_x = min(lo_x, xs[c]), max(hi_x, xs[c])
+            lo_y, hi_y = min(lo_y, ys[c]), max(hi_y, ys[c])
+    pad = 1.001 * tol[5] * emax + 1e-9 * (hi_x - lo_x + hi_y - lo_y + emax)
+    lo_x, lo_y, hi_x, hi_y = lo_x - pad, lo_y - pad, hi_x + pad, hi_y + pad
+    near = np.empty(n, dtype=np.int64)
+    m = 0
+    for j in range(n):
+        if lo_x <= pts[j, 0] <= hi_x and lo_y <= pts[j, 1] <= hi_y:
+            near[m] = j
+            m += 1
+    for t in range(-2, 3):
+        a = (i + t) % n
+        lo_x, hi_x = min(lo_x, pts[a, 0]), max(hi_x, pts[a, 0])
+        lo_y, hi_y = min(lo_y, pts[a, 1]), max(hi_y, pts[a, 1])
+    pad = 1.001 * tol[4] * emax + 1e-9 * (hi_x - lo_x + hi_y - lo_y + emax)
+    lo_x, lo_y, hi_x, hi_y = lo_x - pad, lo_y - pad, hi_x + pad, hi_y + pad
+    edges = np.empty(n, dtype=np.int64)
+    count = 0
+    for e in range(n):
+        f = (e + 1) % n
+        ax, ay, bx, by = pts[e, 0], pts[e, 1], pts[f, 0], pts[f, 1]
+        if min(ax, bx) > hi_x or min(ay, by) > hi_y or max(ax, bx) < lo_x or max(ay, by) < lo_y:
+            continue
+        edges[count] = e
+        count += 1
+    return near[:m], edges[:count]
 
 
 @kernel
@@ -198,12 +257,13 @@ def vertex_candidates(
     sizes = np.empty(m)
     bounds = np.empty(m)
     factors = np.ones(m)
+    near, edges = near_sets(pts, i, plan[:m], tol)
     for k in range(m):
         rule = int(plan[k, 0])
         quad = quads[k]
         sizes[k] = _propose(
             pts, ids, i, rule, plan[k, 1], plan[k, 2], plan[k, 3], plan[k, 4],
-            plan[k, 5] > 0.0, tol[5], quad, corner_ids, corner_pos,
+            plan[k, 5] > 0.0, tol[5], quad, corner_ids, corner_pos, near,
         )
         length = _CHAIN[rule, 0] + _CHAIN[rule, 1] + 1
         info[k, 0] = rule
@@ -222,7 +282,7 @@ def vertex_candidates(
             bounds[k] = math.sqrt(quad_quality(quad)) * factors[k] if length <= n else -1.0
             info[k, 3] = 11
             continue
-        info[k, 3] = _test(nodes, pts, ids, angles, i, info[k], quad, sizes[k], tol, rem)
+        info[k, 3] = _test(nodes, pts, ids, angles, i, info[k], quad, sizes[k], tol, rem, edges)
         if info[k, 3] == 0:
             rewards[k] = _reward(quad, rem)
             if rewards[k] >= stop_floor:
@@ -237,7 +297,9 @@ def vertex_candidates(
             k = order[t]
             if bounds[k] < 0.0 or bounds[k] < best_s:
                 break
-            code = _test(nodes, pts, ids, angles, i, info[k], quads[k], sizes[k], tol, rem)
+            code = _test(
+                nodes, pts, ids, angles, i, info[k], quads[k], sizes[k], tol, rem, edges
+            )
             if code != 0:
                 info[k, 3] = code
                 continue
@@ -346,9 +408,10 @@ def valence_factor(
 
 
 @kernel
-def _test(nodes, pts, ids, angles, i, row, quad, size, tol, rem) -> int:
+def _test(nodes, pts, ids, angles, i, row, quad, size, tol, rem, edges) -> int:
     """Tests 1-5 of one proposed candidate (``row``: its ``info`` row); its reason code (0:
-    valid); ``rem`` receives its junction angles."""
+    valid); ``rem`` receives its junction angles; ``edges`` the front edges that may be near
+    (:func:`near_sets`)."""
     n = len(pts)
     rule = row[0]
     length = _CHAIN[rule, 0] + _CHAIN[rule, 1] + 1
@@ -363,7 +426,7 @@ def _test(nodes, pts, ids, angles, i, row, quad, size, tol, rem) -> int:
         corner_ids[length + j] = row[1 + j] if row[1 + j] >= 0 else -1 - j
     code = check_quad(
         pts, ids, angles, start, length, quad, corner_ids, tol[0], min_area, tol[3],
-        tol[4] * size, rem,
+        tol[4] * size, rem, edges,
     )
     if code == 0 and n != length:
         code = remainder_ok(nodes, ids, start, length, quad, corner_ids, tol[0])

@@ -21,6 +21,8 @@ from freemesh.extraction.fan import sector_of
 from freemesh.geom.compiled import kernel
 
 TWO_PI = 2.0 * math.pi
+#: ``near`` of :func:`snap_position`: every position of the loop.
+ALL = np.full(1, -1, dtype=np.int64)
 
 
 @kernel
@@ -118,13 +120,25 @@ def observe(pts: np.ndarray, i: int, width: float, radius: float) -> np.ndarray:
 
 @kernel
 def snap_position(
-    pts: np.ndarray, ids: np.ndarray, start: int, chain_len: int, qx: float, qy: float, tol: float
+    pts: np.ndarray,
+    ids: np.ndarray,
+    start: int,
+    chain_len: int,
+    qx: float,
+    qy: float,
+    tol: float,
+    near: np.ndarray,
 ) -> int:
     """The position of the loop vertex nearest to ``(qx, qy)`` within ``tol`` that is not on the
-    chain and whose node the loop visits once; -1 if there is none."""
+    chain and whose node the loop visits once; -1 if there is none. ``near``: the positions
+    that may be within ``tol``, in order (``ALL``: every one; a node's visits share a place, so
+    all of them are in ``near`` if one is)."""
     n = len(pts)
+    every = len(near) == 1 and near[0] < 0
+    m = n if every else len(near)
     best, at = np.inf, -1
-    for j in range(n):
+    for t in range(m):
+        j = t if every else near[t]
         if (j - start) % n < chain_len:
             continue
         dx, dy = pts[j, 0] - qx, pts[j, 1] - qy
@@ -135,8 +149,8 @@ def snap_position(
         return -1
     node = ids[at]
     count = 0
-    for j in range(n):
-        if ids[j] == node:
+    for t in range(m):
+        if ids[t if every else near[t]] == node:
             count += 1
     return at if count == 1 else -1
 

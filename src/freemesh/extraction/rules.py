@@ -144,7 +144,7 @@ def propose(
     tol = tolerances.snap * size
     ids: list[int | None] = []
     for j, q in enumerate(news):
-        at = kernels.snap_position(lp.pts, lp.ids, start, length, q[0], q[1], tol)
+        at = kernels.snap_position(lp.pts, lp.ids, start, length, q[0], q[1], tol, kernels.ALL)
         ids.append(int(lp.ids[at]) if at >= 0 else None)
         quad[length + j] = lp.pts[at] if at >= 0 else q
     return Candidate(rule, vertex, before, after, tuple(ids), quad, size)
@@ -188,6 +188,7 @@ def _run_checks(
         math.radians(tolerances.min_junction_deg),
         tolerances.min_gap * cand.local_size,
         out,
+        validity_kernels.ALL,
     )
     return code, out
 

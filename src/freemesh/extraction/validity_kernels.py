@@ -17,6 +17,9 @@ from freemesh.geom.compiled import kernel
 from freemesh.geom.planar import quad_convex
 
 TWO_PI = 2.0 * math.pi
+#: For the ``edges`` of :func:`check_quad` and the ``near`` of
+#: :func:`freemesh.extraction.kernels.snap_position`: every one of the loop's.
+ALL = np.full(1, -1, dtype=np.int64)
 
 #: Reasons a candidate is refused, by the code :func:`check_quad` returns (0: valid so far).
 REASONS = (
@@ -111,10 +114,13 @@ def _clearance(
     q: np.ndarray,
     corner_ids: np.ndarray,
     gap: float,
+    edges: np.ndarray,
 ) -> int:
     """Tests 3-4 of :func:`freemesh.extraction.rules.check` against every front edge near the
-    quad: no new edge crosses the front, new points and edges keep ``gap`` from it."""
+    quad: no new edge crosses the front, new points and edges keep ``gap`` from it. ``edges``
+    are the edges that may be near, in order (:data:`ALL`: every one)."""
     n = len(pts)
+    every = len(edges) == 1 and edges[0] < 0
     last = (start + chain_len - 1) % n
     beside_a, beside_b = ids[(start - 1) % n], ids[(last + 1) % n]
     junction_a, junction_b = corner_ids[0], corner_ids[chain_len - 1]
@@ -123,7 +129,8 @@ def _clearance(
     lo_x = min(q[0, 0], q[1, 0], q[2, 0], q[3, 0]) - gap
     lo_y = min(q[0, 1], q[1, 1], q[2, 1], q[3, 1]) - gap
     gap2 = gap * gap
-    for e in range(n):
+    for t in range(n if every else len(edges)):
+        e = t if every else edges[t]
         if (e - start) % n < chain_len - 1:
             continue  # chain edges go with the cut
         f = (e + 1) % n
@@ -187,10 +194,12 @@ def check_quad(
     min_junction: float,
     gap: float,
     remainders: np.ndarray,
+    edges: np.ndarray,
 ) -> int:
     """Tests 1-4 of :func:`freemesh.extraction.rules.check` in that order: the code of the first
     that fails (:data:`REASONS`), 0 when all pass. ``remainders`` receives the junction angles;
-    their count is ``remainders[7]`` as a float (-1 when the quad closes its loop whole)."""
+    their count is ``remainders[7]`` as a float (-1 when the quad closes its loop whole).
+    ``edges``: the front edges that may come near the quad (:data:`ALL`: every one)."""
     n = len(pts)
     remainders[7] = 0.0
     if not quad_convex(q, min_sine):
@@ -210,7 +219,7 @@ def check_quad(
     for k in range(count):
         if remainders[k] < min_junction:
             return 4
-    return _clearance(pts, ids, start, chain_len, q, corner_ids, gap)
+    return _clearance(pts, ids, start, chain_len, q, corner_ids, gap, edges)
 
 
 @kernel
