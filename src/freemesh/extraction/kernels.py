@@ -203,19 +203,44 @@ def lowest(values: np.ndarray, k: int) -> np.ndarray:
 def mlp_forward(x: np.ndarray, params: np.ndarray, sizes: np.ndarray) -> np.ndarray:
     """A ReLU network's output for one input: layer ``k`` maps ``sizes[k]`` to ``sizes[k+1]``
     values with its weights ``(sizes[k], sizes[k+1])`` then bias, flattened in that order into
-    ``params``; the last layer is linear."""
+    ``params``; the last layer is linear.
+
+    Each output is its bias plus the products of the nonzero inputs, added in the inputs'
+    order; four inputs are taken per pass over the outputs (the same sums, a quarter of the
+    loads and stores)."""
     h = x.copy()
     at = 0
     layers = len(sizes) - 1
+    rows = np.empty(4, dtype=np.int64)
     for k in range(layers):
         a, b = sizes[k], sizes[k + 1]
         out = params[at + a * b : at + a * b + b].copy()
+        nonzero = np.empty(a, dtype=np.int64)
+        count = 0
         for r in range(a):
-            hr = h[r]
-            if hr != 0.0:
-                row = at + r * b
-                for col in range(b):
-                    out[col] += hr * params[row + col]
+            if h[r] != 0.0:
+                nonzero[count] = r
+                count += 1
+        t = 0
+        while t + 4 <= count:
+            for u in range(4):
+                rows[u] = at + nonzero[t + u] * b
+            h0, h1, h2, h3 = h[nonzero[t]], h[nonzero[t + 1]], h[nonzero[t + 2]], h[nonzero[t + 3]]
+            r0, r1, r2, r3 = rows[0], rows[1], rows[2], rows[3]
+            for col in range(b):
+                out[col] = (
+                    out[col]
+                    + h0 * params[r0 + col]
+                    + h1 * params[r1 + col]
+                    + h2 * params[r2 + col]
+                    + h3 * params[r3 + col]
+                )
+            t += 4
+        while t < count:
+            hr, row = h[nonzero[t]], at + nonzero[t] * b
+            for col in range(b):
+                out[col] += hr * params[row + col]
+            t += 1
         at += a * b + b
         if k < layers - 1:
             for col in range(b):

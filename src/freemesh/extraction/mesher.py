@@ -305,10 +305,12 @@ def extract_all(
     dead = None if plain else DeadEnds()
     compiled, step_first = None, False
     if STEP_LOOP == "compiled" and step_loop.usable(policy, cfg):
-        compiled = step_loop.StepLoop(policy, cfg, sizes, (best_offsets, offsets), max_steps)
+        compiled = step_loop.StepLoop(
+            policy, cfg, sizes, (best_offsets, offsets), (max_steps, relaxed)
+        )
     while not front.done:
-        # The ordinary steps compiled, as many as need no Python; FAILED: the last one is
-        # spent and found nothing, the fallbacks below come next.
+        # The ordinary steps compiled, as many as need no Python; FAILED: the last one found
+        # nothing, with the tolerances relaxed too: the closures below come next.
         resumed = False
         if compiled is not None:
             made = len(front.elements)
@@ -344,7 +346,7 @@ def extract_all(
                 step_cfg = cfg if stats.steps >= search_until else replace(cfg, choose="best")
                 rings = (best_offsets if step_cfg.choose == "best" else offsets, offsets)
                 cand = _step(front, policy, step_cfg, rings, stats, banned, sizes, dead)
-        if cand is None:
+        if cand is None and not resumed:
             stats.relaxed += 1
             cfg_relaxed = replace(cfg, tolerances=relaxed)
             cand = _search(front, policy, cfg_relaxed, offsets, 0.0, (), banned, stats, sizes)

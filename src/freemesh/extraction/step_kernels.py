@@ -26,18 +26,20 @@ import numpy as np
 from numba.core import types
 from numba.experimental import structref
 
-from freemesh.extraction.candidate_kernels import vertex_candidates
-from freemesh.extraction.kernels import loop_angles, mlp_forward, observe, spliced_angles
+from freemesh.extraction.candidate_kernels import _propose, _test, vertex_candidates
+from freemesh.extraction.kernels import ALL, loop_angles, mlp_forward, observe, spliced_angles
 from freemesh.extraction.validity_kernels import remaining_loops
 from freemesh.geom.compiled import kernel
 from freemesh.geom.sizefield import grid_value
 
 #: Why :func:`run` returned: the front is empty; the progress bar is due; the work bound is
-#: spent; a choice is banned at this level; a small loop may close; the step found nothing.
+#: spent; a choice is banned at this level; a loop of six may close; the step found nothing,
+#: with the tolerances relaxed too.
 DONE, BAR, WORK, BANNED, SMALL, FAILED = range(6)
 #: Slots of ``cnt``.
 N_NODES, STEPS, CHECKS, FIRST, FALLBACKS, R0, N_NEW, N_DEAD, N_CUTS = 0, 1, 2, 3, 4, 5, 9, 10, 11
-N_COUNTERS = 12
+RELAXED = 12
+N_COUNTERS = 13
 #: Slots of ``ip``: vertices per step, search vertices, check budget, step bound, progress bar.
 VPS, SEARCH, BUDGET, MAX_STEPS, HAS_BAR, N_ELEMENTS = range(6)
 #: Slots of ``fp``: quality floor, size pull, size / valence / front size weights, size field.
@@ -65,7 +67,7 @@ FIELDS = (
     # the front
     "nodes", "incident", "regular", "ids", "pts", "angles", "origin", "noclose",
     # counters and settings
-    "cnt", "ip", "fp", "tol", "bans", "best_off", "off",
+    "cnt", "ip", "fp", "tol", "rtol", "bans", "best_off", "off",
     # the policy (flat layers, layer sizes, input mean and std, [head, rules]) and size field
     "params", "sizes", "mean", "std", "head", "grid", "gridp",
     # scratch of vertex_candidates
@@ -131,9 +133,12 @@ def joined(st):
 def results(st):
     """What Python reads back: ``cnt``, the node array with ``incident`` and ``regular``, the
     cuts (``el``, ``rec``, ``rquads``), the undo entries (``h_meta``) and the dead ends."""
+    noclose = np.empty(len(st.noclose), dtype=np.bool_)
+    for j in range(len(st.noclose)):
+        noclose[j] = st.noclose[j]
     return (
         st.cnt, st.nodes, st.incident, st.regular, st.el, st.rec, st.rquads, st.h_meta,
-        st.floor, st.full, st.dnodes, st.dwhere,
+        noclose, st.floor, st.full, st.dnodes, st.dwhere,
     )  # fmt: skip
 
 
@@ -156,13 +161,52 @@ def run(st, step_first: bool) -> int:
             why = _blocked(st)
             if why != DONE:
                 return why
+            j = _four_loop(st)
+            if j == -2:
+                return SMALL
             st.cnt[STEPS] += 1
+            if j >= 0:  # closes by its quad (closures.four_loop_closure)
+                _apply(st, 0, j, 1)
+                continue
         step_first = False
         c, k, i = _step(st)
         if c < 0:
-            return FAILED
+            st.cnt[RELAXED] += 1
+            none = np.empty(0, dtype=np.int64)
+            c, k, i = _search(st, 0, none, none, True)  # the tolerances relaxed, no dead ends
+            if c < 0:
+                return FAILED
         _apply(st, c, k, i)
     return DONE
+
+
+@kernel
+def _four_loop(st) -> int:
+    """``closures.small_loop_closure`` for loops of four: the first small loop's index if it
+    is one of four that closes by its quad (its candidate in row 0 of the scratch), -1 if
+    no small loop closes, -2 if a loop of six comes first (Python closes those); the loops of
+    four that do not close are remembered (``noclose``)."""
+    corner_ids = np.empty(4, dtype=np.int64)
+    corner_pos = np.empty(4, dtype=np.int64)
+    rem = np.empty(8)
+    for j in range(len(st.ids)):
+        n = len(st.ids[j])
+        if (n != 4 and n != 6) or st.noclose[j]:
+            continue
+        if n == 6:
+            return -2
+        pts, ids = st.pts[j], st.ids[j]
+        quad, row = st.quads[0], st.info[0]
+        size = _propose(
+            pts, ids, 1, 1, 0.0, 0.0, 0.0, 0.0, False, st.tol[5], quad, corner_ids, corner_pos,
+            ALL,
+        )  # fmt: skip
+        row[0], row[1], row[2] = 1, -1, -1
+        code = _test(st.nodes, pts, ids, st.angles[j], 1, row, quad, size, st.tol, rem, ALL)
+        if code == 0:
+            return j
+        st.noclose[j] = True
+    return -1
 
 
 @kernel
@@ -178,10 +222,6 @@ def _blocked(st) -> int:
     for b in st.bans:
         if b == level:
             return BANNED
-    for j in range(len(st.ids)):
-        n = len(st.ids[j])
-        if (n == 4 or n == 6) and not st.noclose[j]:
-            return SMALL
     return DONE
 
 
@@ -193,12 +233,21 @@ def _step(st):
     cnt, ip = st.cnt, st.ip
     tried_k, tried_i = _lowest(st, ip[VPS], 1 if cnt[N_DEAD] > 0 else 0)
     for t in range(len(tried_k)):
-        c = _at_vertex(st, tried_k[t], tried_i[t], st.fp[FLOOR], False)
+        c = _at_vertex(st, tried_k[t], tried_i[t], st.fp[FLOOR], False, False)
         if c >= 0:
             cnt[FIRST if c == 0 else FALLBACKS] += 1
             return c, tried_k[t], tried_i[t]
     cnt[FALLBACKS] += 1
-    ks, is_ = _lowest(st, ip[SEARCH] + len(tried_k), 2 if cnt[N_DEAD] > 0 else 0)
+    return _search(st, 2 if cnt[N_DEAD] > 0 else 0, tried_k, tried_i, False)
+
+
+@kernel
+def _search(st, skip: int, tried_k: np.ndarray, tried_i: np.ndarray, relaxed: bool):
+    """``mesher._search`` with no floor: up to ``search_vertices`` vertices by angle other
+    than the ``tried`` ones (those flagged dead passed over as ``_lowest``'s ``skip`` says),
+    with the relaxed tolerances if ``relaxed`` (no dead ends then)."""
+    cnt, ip = st.cnt, st.ip
+    ks, is_ = _lowest(st, ip[SEARCH] + len(tried_k), skip)
     count = 0
     for t in range(len(ks)):
         seen = False
@@ -210,7 +259,7 @@ def _step(st):
         if cnt[CHECKS] > ip[BUDGET] or count >= ip[SEARCH]:
             return -1, -1, -1
         count += 1
-        c = _at_vertex(st, ks[t], is_[t], 0.0, True)
+        c = _at_vertex(st, ks[t], is_[t], 0.0, True, relaxed)
         if c >= 0:
             return c, ks[t], is_[t]
     return -1, -1, -1
@@ -262,9 +311,10 @@ def policy_order(st, state: np.ndarray):
 
 
 @kernel
-def _at_vertex(st, k: int, i: int, floor: float, wide: bool) -> int:
+def _at_vertex(st, k: int, i: int, floor: float, wide: bool, relaxed: bool) -> int:
     """``vertex_search.at_vertex`` with ``choose: best`` and no bans: the winning candidate's
-    row in the scratch (-1 if none, and the vertex marked dead)."""
+    row in the scratch (-1 if none, and the vertex marked dead unless ``relaxed``: then the
+    relaxed tolerances are used and there are no dead ends)."""
     pts, ids, angles = st.pts[k], st.ids[k], st.angles[k]
     out = observe(pts, i, angles[i], FAN_RADIUS)
     scale = out[20]
@@ -279,14 +329,16 @@ def _at_vertex(st, k: int, i: int, floor: float, wide: bool) -> int:
     fp = st.fp
     count = vertex_candidates(
         st.nodes[: st.cnt[N_NODES]], pts, ids, angles, i, order, point, frame,
-        st.off if wide else st.best_off, True, floor, st.tol, st.quads, st.info, st.rewards,
+        st.off if wide else st.best_off, True, floor, st.rtol if relaxed else st.tol, st.quads,
+        st.info, st.rewards,
         True, target, fp[SIZE_W], st.incident, st.regular, fp[VALENCE_W], fp[FRONT_W],
     )  # fmt: skip
     st.cnt[CHECKS] += count
     for c in range(count):
         if st.info[c, 3] == 0:
             return c
-    _mark(st, k, i, floor <= 0.0, scale, point)
+    if not relaxed:
+        _mark(st, k, i, floor <= 0.0, scale, point)
     return -1
 
 

@@ -36,9 +36,11 @@ def usable(policy, cfg) -> bool:
 class StepLoop:
     """The settings of one meshing pass, and :meth:`run` to make its ordinary steps."""
 
-    def __init__(self, policy: MLPPolicy, cfg, sizes, offsets: tuple, max_steps: int):
+    def __init__(self, policy: MLPPolicy, cfg, sizes, offsets: tuple, bounds: tuple):
         best, wide = offsets
-        self.max_steps = max_steps
+        #: The step bound and the relaxed tolerances of the pass.
+        self.max_steps, relaxed = bounds
+        self.rtol = _tolerance_array(relaxed)
         self.state: sk.StepState | None = None
         self.tol = _tolerance_array(cfg.tolerances)
         self.tolerances = cfg.tolerances
@@ -84,6 +86,7 @@ class StepLoop:
         cnt[sk.FIRST], cnt[sk.FALLBACKS], cnt[sk.N_DEAD] = (
             stats.first_choice, stats.fallbacks, len(dead._nodes),
         )  # fmt: skip
+        cnt[sk.RELAXED] = stats.relaxed
         ip = np.array(
             [*self.ip, stats.budget, self.max_steps, bar is not None, len(front.elements)],
             dtype=np.int64,
@@ -111,7 +114,7 @@ class StepLoop:
             List.empty_list(types.int64[::1]), List.empty_list(types.float64[:, ::1]),
             List.empty_list(types.float64[::1]), List.empty_list(types.int64),
             List.empty_list(types.boolean),
-            np.zeros(sk.N_COUNTERS, np.int64), np.zeros(6, np.int64), self.fp, self.tol,
+            np.zeros(sk.N_COUNTERS, np.int64), np.zeros(6, np.int64), self.fp, self.tol, self.rtol,
             np.zeros(0, np.int64), *self.offsets, *self.policy, *self.grid, *self.scratch,
             np.empty((0, 4), np.int64), np.empty((0, 5), np.int64), np.empty((0, 4, 2)),
             List.empty_list(types.int64[::1]), List.empty_list(types.float64[::1]),
@@ -121,8 +124,9 @@ class StepLoop:
         )  # fmt: skip
 
     def _store(self, st: sk.StepState, front: Front, stats, dead: DeadEnds, keys: list) -> None:
-        cnt, nodes, incident, regular, el, rec, rquads, h_meta, *flags = sk.results(st)
+        cnt, nodes, incident, regular, el, rec, rquads, h_meta, noclose, *flags = sk.results(st)
         stats.steps, stats.checks = int(cnt[sk.STEPS]), int(cnt[sk.CHECKS])
+        stats.relaxed = int(cnt[sk.RELAXED])
         stats.first_choice, stats.fallbacks = int(cnt[sk.FIRST]), int(cnt[sk.FALLBACKS])
         for r in range(len(Rule)):
             stats.rule_counts[r] += int(cnt[sk.R0 + r])
@@ -131,6 +135,7 @@ class StepLoop:
         dead._nodes, dead._where = flags[2][:n_dead].copy(), flags[3][:n_dead].copy()
         made = int(cnt[sk.N_NEW])
         if made == 0:
+            _closed(front.loops, noclose, self.tolerances)
             return
         front._nodes, front.n_nodes = nodes, int(cnt[sk.N_NODES])
         front.incident, front.regular = incident, regular
@@ -141,6 +146,7 @@ class StepLoop:
             old[o] if o >= 0 else _loop(front, ids[starts[j] : starts[j + 1]], angles, starts, j)
             for j, o in enumerate(origin.tolist())
         ]
+        _closed(front.loops, noclose, self.tolerances)
         front.elements.extend(map(tuple, el[:made].tolist()))
         recs, quads = rec[:made].tolist(), rquads[:made].copy()
         keys.extend(CompiledCut(r, q) for r, q in zip(recs, quads, strict=True))
@@ -158,6 +164,12 @@ class StepLoop:
                 lp = Loop(ids, front._nodes)
                 lp._angles = angles
             front.history.append((k, lp, made, fresh))
+
+
+def _closed(loops: list[Loop], noclose: np.ndarray, tol) -> None:
+    """The loops found not to close by a small-loop template remembered as such."""
+    for j in np.flatnonzero(noclose).tolist():
+        loops[j].no_closure = tol
 
 
 def _loop(front: Front, ids: np.ndarray, angles: np.ndarray, starts: np.ndarray, j: int) -> Loop:
