@@ -189,9 +189,11 @@ def test_branch_and_bound_picks_what_testing_every_candidate_picks(
     candidate and scoring each by reward x size factor x front size factor x valence factor
     scores (the mesher's defaults: all three factors on; a tie between
     the same quad made by two rules may go either way)."""
-    from freemesh.extraction import candidate_kernels
+    from freemesh.extraction import candidate_kernels, mesher
     from freemesh.extraction.policy import load_shipped_policy
 
+    # The Python step loop, whose calls of the candidate kernel can be watched.
+    monkeypatch.setattr(mesher, "STEP_LOOP", "python")
     domain = load_domain(DOMAINS / f"{name}.json")
     policy = load_shipped_policy()
     cfg = MesherConfig(choose="best", valence_weight=valence_weight)

@@ -211,7 +211,6 @@ def mlp_forward(x: np.ndarray, params: np.ndarray, sizes: np.ndarray) -> np.ndar
     h = x.copy()
     at = 0
     layers = len(sizes) - 1
-    rows = np.empty(4, dtype=np.int64)
     for k in range(layers):
         a, b = sizes[k], sizes[k + 1]
         out = params[at + a * b : at + a * b + b].copy()
@@ -222,24 +221,19 @@ def mlp_forward(x: np.ndarray, params: np.ndarray, sizes: np.ndarray) -> np.ndar
                 nonzero[count] = r
                 count += 1
         t = 0
-        while t + 4 <= count:
-            for u in range(4):
-                rows[u] = at + nonzero[t + u] * b
+        while t + 4 <= count:  # row slices: no index arithmetic in the inner loop
+            w0 = params[at + nonzero[t] * b : at + nonzero[t] * b + b]
+            w1 = params[at + nonzero[t + 1] * b : at + nonzero[t + 1] * b + b]
+            w2 = params[at + nonzero[t + 2] * b : at + nonzero[t + 2] * b + b]
+            w3 = params[at + nonzero[t + 3] * b : at + nonzero[t + 3] * b + b]
             h0, h1, h2, h3 = h[nonzero[t]], h[nonzero[t + 1]], h[nonzero[t + 2]], h[nonzero[t + 3]]
-            r0, r1, r2, r3 = rows[0], rows[1], rows[2], rows[3]
             for col in range(b):
-                out[col] = (
-                    out[col]
-                    + h0 * params[r0 + col]
-                    + h1 * params[r1 + col]
-                    + h2 * params[r2 + col]
-                    + h3 * params[r3 + col]
-                )
+                out[col] = out[col] + h0 * w0[col] + h1 * w1[col] + h2 * w2[col] + h3 * w3[col]
             t += 4
         while t < count:
-            hr, row = h[nonzero[t]], at + nonzero[t] * b
+            hr, w = h[nonzero[t]], params[at + nonzero[t] * b : at + nonzero[t] * b + b]
             for col in range(b):
-                out[col] += hr * params[row + col]
+                out[col] += hr * w[col]
             t += 1
         at += a * b + b
         if k < layers - 1:

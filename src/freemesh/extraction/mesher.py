@@ -61,9 +61,11 @@ from freemesh.geom.mesh import Mesh
 from freemesh.geom.sizefield import SizeField
 from freemesh.io.progress import counter
 
-#: Which step loop meshes: "compiled" (:mod:`freemesh.extraction.step_kernels`) or "python"
-#: (the loop below, kept to compare the two in one process).
-STEP_LOOP = "python"
+#: Which step loop makes the ordinary steps: "compiled" (:mod:`freemesh.extraction.step_kernels`,
+#: when :func:`freemesh.extraction.step_loop.usable` says it makes the same choices) or
+#: "python" (the loop below alone; kept to compare the two in one process,
+#: ``benchmarks/step_loop_oracle.py``). The meshes are the same.
+STEP_LOOP = "compiled"
 
 
 @dataclass(frozen=True)

@@ -468,7 +468,8 @@ def _cut(st, k: int, i: int, row: np.ndarray, quad: np.ndarray) -> None:
     _replace_loop(st, k, flat, lengths, fresh == 4 - length)
     if len(lengths) == 1 and fresh == 4 - length:
         # No split: only the run's ends and the new corners turn anew (Front.cut).
-        st.angles[k] = spliced_angles(st.pts[k], old_angles, (start + length - 1) % n, n - length + 2)
+        first = (start + length - 1) % n
+        st.angles[k] = spliced_angles(st.pts[k], old_angles, first, n - length + 2)
 
 
 @kernel
