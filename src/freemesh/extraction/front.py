@@ -397,6 +397,8 @@ class Front:
     def undo(self) -> tuple[int, int, int, int]:
         """Take back the last cut (up to :data:`UNDO_DEPTH` of them); returns its element."""
         k, old, made, fresh = self.history.pop()
+        if not isinstance(old, Loop):  # made when needed (freemesh.extraction.step_loop)
+            old = old(self._nodes)
         self.loops[k : k + made] = [old]
         self.n_nodes -= fresh
         quad = self.elements.pop()

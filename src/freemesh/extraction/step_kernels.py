@@ -143,9 +143,26 @@ def results(st):
 
 
 @kernel
-def history_loop(st, slot: int):
-    """The ids and angles of the old loop of undo entry ``slot``."""
-    return st.h_ids[slot], st.h_angles[slot]
+def history(st):
+    """The undo entries of the cuts of the last :func:`run`, oldest first (the last
+    :data:`HISTORY` of them): their ``[loop, loops made, nodes added, Python loop or -1]``
+    rows, and their old loops' ids and angles end to end with the starts."""
+    n_cuts = st.cnt[N_CUTS]
+    first = max(0, n_cuts - HISTORY)
+    m = n_cuts - first
+    meta = np.empty((m, 4), dtype=np.int64)
+    starts = np.zeros(m + 1, dtype=np.int64)
+    for t in range(m):
+        slot = (first + t) % HISTORY
+        meta[t] = st.h_meta[slot]
+        starts[t + 1] = starts[t] + len(st.h_ids[slot])
+    ids = np.empty(starts[m], dtype=np.int64)
+    angles = np.empty(starts[m])
+    for t in range(m):
+        slot = (first + t) % HISTORY
+        ids[starts[t] : starts[t + 1]] = st.h_ids[slot]
+        angles[starts[t] : starts[t + 1]] = st.h_angles[slot]
+    return meta, ids, angles, starts
 
 
 # ---------------------------------------------------------------------------------- the loop

@@ -124,7 +124,7 @@ class StepLoop:
         )  # fmt: skip
 
     def _store(self, st: sk.StepState, front: Front, stats, dead: DeadEnds, keys: list) -> None:
-        cnt, nodes, incident, regular, el, rec, rquads, h_meta, noclose, *flags = sk.results(st)
+        cnt, nodes, incident, regular, el, rec, rquads, _, noclose, *flags = sk.results(st)
         stats.steps, stats.checks = int(cnt[sk.STEPS]), int(cnt[sk.CHECKS])
         stats.relaxed = int(cnt[sk.RELAXED])
         stats.first_choice, stats.fallbacks = int(cnt[sk.FIRST]), int(cnt[sk.FALLBACKS])
@@ -140,7 +140,7 @@ class StepLoop:
         front._nodes, front.n_nodes = nodes, int(cnt[sk.N_NODES])
         front.incident, front.regular = incident, regular
         old = front.loops
-        self._history(st, front, old, int(cnt[sk.N_CUTS]), h_meta)
+        self._history(st, front, old)
         ids, angles, starts, origin = sk.joined(st)
         front.loops = [
             old[o] if o >= 0 else _loop(front, ids[starts[j] : starts[j + 1]], angles, starts, j)
@@ -152,18 +152,28 @@ class StepLoop:
         keys.extend(CompiledCut(r, q) for r, q in zip(recs, quads, strict=True))
 
     @staticmethod
-    def _history(st, front: Front, old: list[Loop], n_cuts: int, meta: np.ndarray) -> None:
-        """The undo entries of the compiled cuts (the last ``HISTORY``), oldest first."""
-        for t in range(max(0, n_cuts - sk.HISTORY), n_cuts):
-            slot = t % sk.HISTORY
-            k, made, fresh, o = (int(x) for x in meta[slot])
-            if o >= 0:
-                lp = old[o]
-            else:
-                ids, angles = sk.history_loop(st, slot)
-                lp = Loop(ids, front._nodes)
-                lp._angles = angles
+    def _history(st, front: Front, old: list[Loop]) -> None:
+        """The undo entries of the compiled cuts (the last ``HISTORY``), oldest first; a loop
+        made in compiled code is made a :class:`Loop` only if a cut is undone."""
+        meta, ids, angles, starts = sk.history(st)
+        for t, (k, made, fresh, o) in enumerate(meta.tolist()):
+            lp = old[o] if o >= 0 else _OldLoop(ids, angles, starts[t], starts[t + 1])
             front.history.append((k, lp, made, fresh))
+
+
+class _OldLoop:
+    """A loop of the undo history, made (:meth:`Front.undo` calls it) when it is needed."""
+
+    __slots__ = ("angles", "ids", "span")
+
+    def __init__(self, ids: np.ndarray, angles: np.ndarray, a: int, b: int) -> None:
+        self.ids, self.angles, self.span = ids, angles, (a, b)
+
+    def __call__(self, nodes: np.ndarray) -> Loop:
+        a, b = self.span
+        lp = Loop(self.ids[a:b], nodes)
+        lp._angles = self.angles[a:b]
+        return lp
 
 
 def _closed(loops: list[Loop], noclose: np.ndarray, tol) -> None:
