@@ -271,13 +271,10 @@ def vertex_candidates(
         info[k, 2] = corner_ids[length + 1] if length < 3 and corner_ids[length + 1] >= 0 else -1
         rewards[k] = 0.0
         if best_only:
-            if valence_weight != 0.0 and length <= n:
-                factors[k] = valence_factor(
-                    quad, corner_ids, corner_pos, length, angles, incident, regular,
-                    valence_weight,
-                )
-            factors[k] *= size_factor(quad, size_target, size_weight)
-            factors[k] *= new_edge_size_factor(quad, length, size_target, front_size_weight)
+            factors[k] = score_factor(
+                quad, (corner_ids, corner_pos, length), angles, (incident, regular),
+                (size_target, size_weight, valence_weight, front_size_weight), length <= n,
+            )  # fmt: skip
             # Eq. 18 is at most sqrt(eta_e) (eta_b <= 1): a bound from the quad alone.
             bounds[k] = math.sqrt(quad_quality(quad)) * factors[k] if length <= n else -1.0
             info[k, 3] = 11
@@ -315,6 +312,30 @@ def vertex_candidates(
             if info[k, 3] == 11 and bounds[k] < 0.0:
                 info[k, 3] = 10
     return m
+
+
+@kernel
+def score_factor(quad, corners, angles, counts, weights, on_loop: bool) -> float:
+    """The scorer: what a candidate's eq. 18 reward is multiplied by when candidates compete
+    (``choose: best``): :func:`valence_factor` (when the chain fits the loop, ``on_loop``)
+    times :func:`size_factor` times :func:`new_edge_size_factor`. The one place where
+    candidates are weighed, so that a learned scorer replaces this function alone; the branch
+    and bound of :func:`vertex_candidates` stays exact for any factor that is not negative
+    and is known before the validity tests (it multiplies both the bound ``sqrt(eta_e)`` and
+    the reward). ``corners`` is ``(corner_ids, corner_pos, chain length)`` as
+    :func:`_propose` leaves them, ``counts`` the front's ``(incident, regular)``, ``weights``
+    ``(size target, size weight, valence weight, front size weight)``."""
+    corner_ids, corner_pos, length = corners
+    incident, regular = counts
+    target, size_weight, valence_weight, front_size_weight = weights
+    factor = 1.0
+    if valence_weight != 0.0 and on_loop:
+        factor = valence_factor(
+            quad, corner_ids, corner_pos, length, angles, incident, regular, valence_weight
+        )
+    factor *= size_factor(quad, target, size_weight)
+    factor *= new_edge_size_factor(quad, length, target, front_size_weight)
+    return factor
 
 
 @kernel
