@@ -4,9 +4,10 @@
 Python — the reference vertices by angle (dead ends passed over), at each the state ``S_t``,
 the policy's forward pass and rule order, every candidate proposed, tested and scored
 (:func:`freemesh.extraction.candidate_kernels.vertex_candidates`), the winner cut off the front,
-the dead ends marked and revived — until something rare needs the Python loop: a loop of four
-or six vertices to close, a step that finds no candidate (the fallbacks), a banned choice, the
-work bound spent or the progress bar due. It returns why (:data:`DONE` .. :data:`FAILED`); the
+the dead ends marked and revived, loops of four and six vertices closed, the search with the
+tolerances relaxed — until something rare needs the Python loop: a step that finds nothing
+even so (star closures, absorbs, quadrangulation, backtracking), a banned choice, the work
+bound spent or the progress bar due. It returns why (:data:`DONE` .. :data:`FAILED`); the
 decisions and the floats are those of the Python step (``vertex_search``, ``Front.cut``,
 ``DeadEnds``), so a mesh is the same whichever loop made it.
 
@@ -30,12 +31,14 @@ from freemesh.extraction.candidate_kernels import _propose, _test, vertex_candid
 from freemesh.extraction.kernels import ALL, loop_angles, mlp_forward, observe, spliced_angles
 from freemesh.extraction.validity_kernels import remaining_loops
 from freemesh.geom.compiled import kernel
+from freemesh.geom.planar import quad_convex
+from freemesh.geom.quality import quad_quality
 from freemesh.geom.sizefield import grid_value
 
 #: Why :func:`run` returned: the front is empty; the progress bar is due; the work bound is
-#: spent; a choice is banned at this level; a loop of six may close; the step found nothing,
-#: with the tolerances relaxed too.
-DONE, BAR, WORK, BANNED, SMALL, FAILED = range(6)
+#: spent; a choice is banned at this level; the step found nothing, with the tolerances
+#: relaxed too.
+DONE, BAR, WORK, BANNED, FAILED = range(5)
 #: Slots of ``cnt``.
 N_NODES, STEPS, CHECKS, FIRST, FALLBACKS, R0, N_NEW, N_DEAD, N_CUTS = 0, 1, 2, 3, 4, 5, 9, 10, 11
 RELAXED = 12
@@ -178,12 +181,10 @@ def run(st, step_first: bool) -> int:
             why = _blocked(st)
             if why != DONE:
                 return why
-            j = _four_loop(st)
-            if j == -2:
-                return SMALL
             st.cnt[STEPS] += 1
-            if j >= 0:  # closes by its quad (closures.four_loop_closure)
-                _apply(st, 0, j, 1)
+            j, i, c = _small_loop(st)
+            if j >= 0:
+                _apply(st, c, j, i)
                 continue
         step_first = False
         c, k, i = _step(st)
@@ -198,32 +199,81 @@ def run(st, step_first: bool) -> int:
 
 
 @kernel
-def _four_loop(st) -> int:
-    """``closures.small_loop_closure`` for loops of four: the first small loop's index if it
-    is one of four that closes by its quad (its candidate in row 0 of the scratch), -1 if
-    no small loop closes, -2 if a loop of six comes first (Python closes those); the loops of
-    four that do not close are remembered (``noclose``)."""
-    corner_ids = np.empty(4, dtype=np.int64)
-    corner_pos = np.empty(4, dtype=np.int64)
-    rem = np.empty(8)
+def _small_loop(st):
+    """``closures.small_loop_closure`` with no bans: the first loop of four or six vertices
+    that closes — by its quad, or by the better of its two-quad splits — as ``(loop,
+    position, scratch row)`` of the quad to cut (rule 1 there), ``(-1, -1, -1)`` if none does;
+    the loops that do not close are remembered (``noclose``)."""
     for j in range(len(st.ids)):
         n = len(st.ids[j])
         if (n != 4 and n != 6) or st.noclose[j]:
             continue
-        if n == 6:
-            return -2
-        pts, ids = st.pts[j], st.ids[j]
-        quad, row = st.quads[0], st.info[0]
-        size = _propose(
-            pts, ids, 1, 1, 0.0, 0.0, 0.0, 0.0, False, st.tol[5], quad, corner_ids, corner_pos,
-            ALL,
-        )  # fmt: skip
-        row[0], row[1], row[2] = 1, -1, -1
-        code = _test(st.nodes, pts, ids, st.angles[j], 1, row, quad, size, st.tol, rem, ALL)
-        if code == 0:
-            return j
+        if n == 4:
+            if _closes(st, j, 1, 0):
+                return j, 1, 0
+        else:
+            best, best_q = -1, -np.inf
+            rest = np.empty((4, 2))
+            for i in range(3):  # splits along the diagonals (i - 1, i + 2)
+                if not _closes(st, j, i, i):
+                    continue
+                for t in range(4):
+                    rest[t] = st.pts[j][(i + 2 + t) % 6]
+                q = min(quad_quality(st.quads[i]), _element_quality(rest))
+                if q > best_q and quad_convex(rest, st.tol[0]):
+                    best, best_q = i, q
+            if best >= 0:
+                return j, best, best
         st.noclose[j] = True
-    return -1
+    return -1, -1, -1
+
+
+@kernel
+def _closes(st, j: int, i: int, c: int) -> bool:
+    """Whether rule 1 at vertex ``i`` of loop ``j`` is valid (``closures.four_loop_closure``'s
+    test); its quad in scratch row ``c``."""
+    pts, ids = st.pts[j], st.ids[j]
+    corner_ids = np.empty(4, dtype=np.int64)
+    corner_pos = np.empty(4, dtype=np.int64)
+    rem = np.empty(8)
+    quad, row = st.quads[c], st.info[c]
+    size = _propose(
+        pts, ids, i, 1, 0.0, 0.0, 0.0, 0.0, False, st.tol[5], quad, corner_ids, corner_pos, ALL
+    )
+    row[0], row[1], row[2] = 1, -1, -1
+    row[3] = _test(st.nodes, pts, ids, st.angles[j], i, row, quad, size, st.tol, rem, ALL)
+    return row[3] == 0
+
+
+@kernel
+def _element_quality(q: np.ndarray) -> float:
+    """:func:`freemesh.geom.quality.element_quality` of one quad, its numpy operations in their
+    order, so the same float (``tests/test_step_loop.py``); the closures of six-vertex loops
+    compare it."""
+    lengths = np.empty(4)
+    terms = np.empty(4)
+    for j in range(4):
+        k = (j + 1) % 4
+        dx, dy = q[k, 0] - q[j, 0], q[k, 1] - q[j, 1]
+        lengths[j] = np.sqrt(dx * dx + dy * dy)
+        terms[j] = q[j, 0] * q[k, 1] - q[k, 0] * q[j, 1]
+    area = 0.5 * (((terms[0] + terms[1]) + terms[2]) + terms[3])
+    if not area > 0.0:
+        return 0.0
+    root = np.sqrt(area)
+    edge, angle = 1.0, 1.0
+    for j in range(4):
+        hi = max(lengths[j], root)
+        ratio = min(lengths[j], root) / hi if hi > 0.0 else 0.0
+        edge *= ratio if np.isfinite(ratio) else 0.0
+        k, h = (j + 1) % 4, (j + 3) % 4
+        nx, ny = q[k, 0] - q[j, 0], q[k, 1] - q[j, 1]
+        px, py = q[h, 0] - q[j, 0], q[h, 1] - q[j, 1]
+        ang = np.arctan2(nx * py - ny * px, nx * px + ny * py)
+        if ang < 0.0:
+            ang += 2.0 * np.pi
+        angle *= max(1.0 - abs(ang * (180.0 / np.pi) - 90.0) / 90.0, 0.0)
+    return np.sqrt(edge**0.25 * angle**0.25)
 
 
 @kernel
