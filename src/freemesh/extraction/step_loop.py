@@ -75,12 +75,14 @@ class StepLoop:
         the first step (:func:`freemesh.extraction.step_kernels.run`). With ``FAILED`` the
         last step found no candidate (its search is spent: the fallbacks come next)."""
         bans, bar, step_first = state
-        st = self._load(front, stats, dead, bans, bar)
+        st = self._load(front, stats, dead, bans)
         why = sk.run(st, step_first)
         self._store(st, front, stats, dead, keys)
+        if bar is not None:  # moved on here, not every 512 steps: a return costs a pass
+            bar.update(len(front.elements) - bar.n)
         return why
 
-    def _load(self, front: Front, stats, dead: DeadEnds, bans: dict, bar) -> sk.StepState:
+    def _load(self, front: Front, stats, dead: DeadEnds, bans: dict) -> sk.StepState:
         cnt = np.zeros(sk.N_COUNTERS, dtype=np.int64)
         cnt[sk.N_NODES], cnt[sk.STEPS], cnt[sk.CHECKS] = front.n_nodes, stats.steps, stats.checks
         cnt[sk.FIRST], cnt[sk.FALLBACKS], cnt[sk.N_DEAD] = (
@@ -88,7 +90,7 @@ class StepLoop:
         )  # fmt: skip
         cnt[sk.RELAXED] = stats.relaxed
         ip = np.array(
-            [*self.ip, stats.budget, self.max_steps, bar is not None, len(front.elements)],
+            [*self.ip, stats.budget, self.max_steps, False, len(front.elements)],
             dtype=np.int64,
         )
         tol = self.tolerances
