@@ -145,6 +145,8 @@ stages:
         - src/freemesh/extraction/rules.py
         - src/freemesh/extraction/smoothing.py
         - src/freemesh/extraction/state.py
+        - src/freemesh/extraction/step_kernels.py
+        - src/freemesh/extraction/step_loop.py
         - src/freemesh/extraction/validity_kernels.py
         - src/freemesh/extraction/vertex_search.py
         - src/freemesh/extraction/worst_quads.py
@@ -209,6 +211,8 @@ stages:
       - src/freemesh/extraction/rules.py
       - src/freemesh/extraction/smoothing.py
       - src/freemesh/extraction/state.py
+      - src/freemesh/extraction/step_kernels.py
+      - src/freemesh/extraction/step_loop.py
       - src/freemesh/extraction/validity_kernels.py
       - src/freemesh/extraction/vertex_search.py
       - src/freemesh/extraction/worst_quads.py
