@@ -21,6 +21,8 @@ from freemesh.extraction.fan import sector_of
 from freemesh.geom.compiled import kernel
 
 TWO_PI = 2.0 * math.pi
+#: ``near`` of :func:`snap_position`: every position of the loop.
+ALL = np.full(1, -1, dtype=np.int64)
 
 
 @kernel
@@ -118,13 +120,25 @@ def observe(pts: np.ndarray, i: int, width: float, radius: float) -> np.ndarray:
 
 @kernel
 def snap_position(
-    pts: np.ndarray, ids: np.ndarray, start: int, chain_len: int, qx: float, qy: float, tol: float
+    pts: np.ndarray,
+    ids: np.ndarray,
+    start: int,
+    chain_len: int,
+    qx: float,
+    qy: float,
+    tol: float,
+    near: np.ndarray,
 ) -> int:
     """The position of the loop vertex nearest to ``(qx, qy)`` within ``tol`` that is not on the
-    chain and whose node the loop visits once; -1 if there is none."""
+    chain and whose node the loop visits once; -1 if there is none. ``near``: the positions
+    that may be within ``tol``, in order (``ALL``: every one; a node's visits share a place, so
+    all of them are in ``near`` if one is)."""
     n = len(pts)
+    every = len(near) == 1 and near[0] < 0
+    m = n if every else len(near)
     best, at = np.inf, -1
-    for j in range(n):
+    for t in range(m):
+        j = t if every else near[t]
         if (j - start) % n < chain_len:
             continue
         dx, dy = pts[j, 0] - qx, pts[j, 1] - qy
@@ -135,8 +149,8 @@ def snap_position(
         return -1
     node = ids[at]
     count = 0
-    for j in range(n):
-        if ids[j] == node:
+    for t in range(m):
+        if ids[t if every else near[t]] == node:
             count += 1
     return at if count == 1 else -1
 
@@ -189,19 +203,38 @@ def lowest(values: np.ndarray, k: int) -> np.ndarray:
 def mlp_forward(x: np.ndarray, params: np.ndarray, sizes: np.ndarray) -> np.ndarray:
     """A ReLU network's output for one input: layer ``k`` maps ``sizes[k]`` to ``sizes[k+1]``
     values with its weights ``(sizes[k], sizes[k+1])`` then bias, flattened in that order into
-    ``params``; the last layer is linear."""
+    ``params``; the last layer is linear.
+
+    Each output is its bias plus the products of the nonzero inputs, added in the inputs'
+    order; four inputs are taken per pass over the outputs (the same sums, a quarter of the
+    loads and stores)."""
     h = x.copy()
     at = 0
     layers = len(sizes) - 1
     for k in range(layers):
         a, b = sizes[k], sizes[k + 1]
         out = params[at + a * b : at + a * b + b].copy()
+        nonzero = np.empty(a, dtype=np.int64)
+        count = 0
         for r in range(a):
-            hr = h[r]
-            if hr != 0.0:
-                row = at + r * b
-                for col in range(b):
-                    out[col] += hr * params[row + col]
+            if h[r] != 0.0:
+                nonzero[count] = r
+                count += 1
+        t = 0
+        while t + 4 <= count:  # row slices: no index arithmetic in the inner loop
+            w0 = params[at + nonzero[t] * b : at + nonzero[t] * b + b]
+            w1 = params[at + nonzero[t + 1] * b : at + nonzero[t + 1] * b + b]
+            w2 = params[at + nonzero[t + 2] * b : at + nonzero[t + 2] * b + b]
+            w3 = params[at + nonzero[t + 3] * b : at + nonzero[t + 3] * b + b]
+            h0, h1, h2, h3 = h[nonzero[t]], h[nonzero[t + 1]], h[nonzero[t + 2]], h[nonzero[t + 3]]
+            for col in range(b):
+                out[col] = out[col] + h0 * w0[col] + h1 * w1[col] + h2 * w2[col] + h3 * w3[col]
+            t += 4
+        while t < count:
+            hr, w = h[nonzero[t]], params[at + nonzero[t] * b : at + nonzero[t] * b + b]
+            for col in range(b):
+                out[col] += hr * w[col]
+            t += 1
         at += a * b + b
         if k < layers - 1:
             for col in range(b):
