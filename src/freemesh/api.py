@@ -16,15 +16,19 @@ time and memory limit.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import contextlib
+from collections.abc import Callable
+from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 from freemesh.errors import DomainError
 from freemesh.geom.discretise import Sizing, Snapping
-from freemesh.geom.domain import Domain
 from freemesh.geom.mesh import Mesh as _Mesh
-from freemesh.geom.regions import RegionSet
+
+if TYPE_CHECKING:  # the compiled geometry (numba) is loaded when something is meshed
+    from freemesh.geom.domain import Domain
+    from freemesh.geom.regions import RegionSet
 
 
 @dataclass(frozen=True)
@@ -78,26 +82,73 @@ def mesh(
     ``snap`` is the tolerance, relative to the extent (default 1e-6), within which regions'
     points and edges are snapped together. ``model`` names a policy file (default: the shipped
     one); ``trust_script`` lets a ``.geo`` script run (in a child process with limits)."""
-    from freemesh.extraction.mesher import MesherConfig
+    sizing = sizing_of(size, size_min, size_max, feature_angle, keep_points, snap)
+    return mesh_input(
+        geometry, sizing, model=model, seed=seed, cleanup=cleanup, trust_script=trust_script
+    ).mesh
+
+
+class Meshed(NamedTuple):
+    """What :func:`mesh_input` made: the mesh, and the geometry it meshed (with its
+    ``warnings``)."""
+
+    mesh: Mesh
+    geometry: Domain | RegionSet
+
+
+def mesh_input(
+    geometry: Any,
+    sizing: float | Sizing | Snapping | None = None,
+    *,
+    model: str | Path | None = None,
+    seed: int = 0,
+    cleanup: bool = True,
+    odd_boundary: str = "split",
+    trust_script: bool = False,
+    announce: bool = True,
+    accepted: Callable[[Domain | RegionSet], None] | None = None,
+) -> Meshed:
+    """Read, mesh and clean up: the one path of :func:`mesh`, ``freemesh mesh`` and each input
+    of a batch (:mod:`freemesh.batch`). The policy is read first (a damaged ``model`` is bad
+    input before any geometry is read), then the geometry (:func:`as_domain`, ``sizing`` as
+    the loaders take it, :func:`sizing_of`); ``accepted`` sees it once it is accepted (the
+    command line prints its warnings there), then :func:`mesh_domain` meshes it."""
+    policy = load_policy(model)
+    domain = as_domain(geometry, sizing, trust_script, odd_boundary)
+    if accepted is not None:
+        accepted(domain)
+    mesh = mesh_domain(domain, policy, seed=seed, cleanup=cleanup, announce=announce)
+    return Meshed(mesh, domain)
+
+
+def load_policy(model: str | Path | None = None):
+    """The policy of ``model`` (a policy file, checked whole: :class:`freemesh.PolicyError` for
+    any damage), or the shipped one."""
     from freemesh.extraction.policy import MLPPolicy, load_shipped_policy
+
+    return MLPPolicy.load(model) if model is not None else load_shipped_policy()
+
+
+def mesh_domain(
+    domain: Domain | RegionSet,
+    policy=None,
+    *,
+    seed: int = 0,
+    cleanup: bool = True,
+    announce: bool = True,
+) -> Mesh:
+    """The mesher (and its clean-up, unless not ``cleanup``) on a loaded domain or region set,
+    with ``policy`` (default: the shipped one). ``announce``: one ``note:`` line on standard
+    error first when the kernels will compile
+    (:func:`freemesh.geom.kernel_cache.compile_announced`, the one place that says so)."""
+    from freemesh.extraction.mesher import MesherConfig
     from freemesh.extraction.regions import mesh_geometry
     from freemesh.geom.kernel_cache import compile_announced
 
-    domain = as_domain(
-        geometry,
-        sizing_of(size, size_min, size_max, feature_angle, keep_points, snap),
-        trust_script,
-    )
-    policy = MLPPolicy.load(model) if model is not None else load_shipped_policy()
-    with compile_announced():
+    policy = load_policy() if policy is None else policy
+    with compile_announced() if announce else contextlib.nullcontext():
         out = mesh_geometry(domain, policy, MesherConfig(cleanup=cleanup), seed=seed)
-    return Mesh(
-        nodes=out.nodes,
-        quads=out.quads,
-        triangles=out.triangles,
-        meta=out.meta,
-        quad_region=out.quad_region,
-    )
+    return Mesh(**{f.name: getattr(out, f.name) for f in fields(_Mesh)})
 
 
 def sizing_of(
@@ -125,10 +176,14 @@ def sizing_of(
 
 
 def as_domain(
-    geometry: Any, size: float | Sizing | Snapping | None = None, trust_script: bool = False
+    geometry: Any,
+    size: float | Sizing | Snapping | None = None,
+    trust_script: bool = False,
+    odd_boundary: str = "split",
 ) -> Domain | RegionSet:
     """The :class:`Domain` (or :class:`RegionSet`, for several polygons) of any geometry the
-    API takes."""
+    API takes; ``odd_boundary`` as :func:`freemesh.io.geometry_files.load_geometry` has it
+    (for files)."""
     from freemesh.io.geometry_files import (
         checked_sizing,
         checked_snap,
@@ -138,7 +193,7 @@ def as_domain(
     )
 
     if isinstance(geometry, str | Path):
-        return load_geometry(geometry, size, trust_script=trust_script)
+        return load_geometry(geometry, size, odd_boundary, trust_script=trust_script)
     snap = checked_snap(size)
     h = checked_sizing(size)
     if isinstance(geometry, dict) and geometry:

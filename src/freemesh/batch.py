@@ -11,7 +11,6 @@ temporary file of the output it was writing.
 
 from __future__ import annotations
 
-import contextlib
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -40,23 +39,22 @@ def mesh_one(job: Job, announce: bool = False) -> tuple[bool, str]:
     when the kernels compile first (:func:`freemesh.geom.kernel_cache.compile_announced`)."""
     import time
 
-    from freemesh.extraction.mesher import MesherConfig
-    from freemesh.extraction.policy import MLPPolicy, load_shipped_policy
-    from freemesh.extraction.regions import mesh_geometry
-    from freemesh.geom.kernel_cache import compile_announced
-    from freemesh.io.geometry_files import load_geometry
-    from freemesh.io.mesh_files import write_mesh
+    from freemesh.api import mesh_input
 
     t0 = time.perf_counter()
     source = printable(str(job.source))
     try:
-        policy = MLPPolicy.load(job.model) if job.model else load_shipped_policy()
-        domain = load_geometry(
-            job.source, job.size, odd_boundary=job.odd_boundary, trust_script=job.trust_script
+        mesh, domain = mesh_input(
+            job.source,
+            job.size,
+            model=job.model,
+            seed=job.seed,
+            cleanup=job.cleanup,
+            odd_boundary=job.odd_boundary,
+            trust_script=job.trust_script,
+            announce=announce,
         )
-        with compile_announced() if announce else contextlib.nullcontext():
-            mesh = mesh_geometry(domain, policy, MesherConfig(cleanup=job.cleanup), seed=job.seed)
-        write_mesh(mesh, job.target)
+        mesh.write(job.target)
     except FreeMeshError as exc:
         prefix = "meshing failed: " if isinstance(exc, MeshingError) else ""
         return False, f"error: {source}: {prefix}{one_line(exc)}"

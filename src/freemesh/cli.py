@@ -350,26 +350,24 @@ def _summary(domain) -> None:
 
 
 def cmd_mesh(args: argparse.Namespace) -> int:
-    from freemesh.extraction.mesher import MesherConfig
-    from freemesh.extraction.policy import MLPPolicy, load_shipped_policy
-    from freemesh.extraction.regions import mesh_geometry
-    from freemesh.geom.kernel_cache import compile_announced
-    from freemesh.io.geometry_files import load_geometry
-    from freemesh.io.mesh_files import SUPPORTED_EXTENSIONS, write_mesh
+    from freemesh.api import mesh_input
+    from freemesh.io.mesh_files import SUPPORTED_EXTENSIONS
 
     if len(args.domain) > 1:
         return _mesh_batch(args)
     (source,) = args.domain
     check_output_path(args.output, SUPPORTED_EXTENSIONS, inputs=(source, args.model))
-    size = sizing(args)
-    policy = MLPPolicy.load(args.model) if args.model else load_shipped_policy()
-    domain = load_geometry(
-        source, size, odd_boundary=args.odd_boundary, trust_script=args.trust_script
+    meshed = mesh_input(
+        source,
+        sizing(args),
+        model=args.model,
+        seed=args.seed,
+        cleanup=args.cleanup,
+        odd_boundary=args.odd_boundary,
+        trust_script=args.trust_script,
+        accepted=lambda geometry: _warn(geometry.warnings),
     )
-    _warn(domain.warnings)
-    with compile_announced():
-        mesh = mesh_geometry(domain, policy, MesherConfig(cleanup=args.cleanup), seed=args.seed)
-    write_mesh(mesh, args.output)
+    meshed.mesh.write(args.output)
     return 0
 
 
@@ -396,7 +394,7 @@ def _mesh_batch(args: argparse.Namespace) -> int:
     from collections import Counter
 
     from freemesh import batch
-    from freemesh.extraction.policy import MLPPolicy
+    from freemesh.api import load_policy
     from freemesh.io.files import same_file
 
     out = args.output
@@ -420,7 +418,7 @@ def _mesh_batch(args: argparse.Namespace) -> int:
                 f"'{printable(str(hit))}' (an output never replaces an input)"
             )
     if args.model:
-        MLPPolicy.load(args.model)  # a damaged policy is bad input, not a failure per domain
+        load_policy(args.model)  # a damaged policy is bad input, not a failure per domain
     _output_folder(out)
     jobs = [
         batch.Job(
