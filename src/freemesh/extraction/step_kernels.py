@@ -83,6 +83,39 @@ FIELDS = (
 structref.define_proxy(StepState, StepStateType, list(FIELDS))
 
 
+_INT_ROW = types.int64[::1]
+_POINTS = types.float64[:, ::1]
+_FLOAT_ROW = types.float64[::1]
+
+
+@kernel
+def new_state(arrays, settings, policy, grid, scratch):
+    """A :class:`StepState` with empty loops, cuts and dead ends, made in compiled code: the
+    typed lists and the structref's constructor, built from Python, are compiled anew in every
+    process (numba caches neither), about 2 s of a ``freemesh mesh``. ``arrays`` is the front's
+    ``(nodes, incident, regular)``, ``settings`` ``(fp, tol, rtol, best_off, off)``, ``policy``
+    ``(params, sizes, mean, std, head)``, ``grid`` the size field's ``(grid, gridp)`` and
+    ``scratch`` :func:`vertex_candidates`'s ``(quads, info, rewards)``."""
+    nodes, incident, regular = arrays
+    fp, tol, rtol, best_off, off = settings
+    params, sizes, mean, std, head = policy
+    values, gridp = grid
+    quads, info, rewards = scratch
+    return StepState(
+        nodes, incident, regular,
+        nb.typed.List.empty_list(_INT_ROW), nb.typed.List.empty_list(_POINTS),
+        nb.typed.List.empty_list(_FLOAT_ROW), nb.typed.List.empty_list(types.int64),
+        nb.typed.List.empty_list(types.boolean),
+        np.zeros(N_COUNTERS, np.int64), np.zeros(6, np.int64), fp, tol, rtol,
+        np.zeros(0, np.int64), best_off, off, params, sizes, mean, std, head, values, gridp,
+        quads, info, rewards,
+        np.empty((0, 4), np.int64), np.empty((0, 5), np.int64), np.empty((0, 4, 2)),
+        nb.typed.List.empty_list(_INT_ROW), nb.typed.List.empty_list(_FLOAT_ROW),
+        np.zeros((HISTORY, 4), np.int64),
+        np.zeros(0, np.bool_), np.zeros(0, np.bool_), np.zeros(0, np.int64), np.zeros((0, 3)),
+    )  # fmt: skip
+
+
 # ---------------------------------------------------------------------------------- loading
 
 

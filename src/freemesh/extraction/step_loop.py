@@ -10,8 +10,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import types
-from numba.typed import List
 
 from freemesh.extraction import step_kernels as sk
 from freemesh.extraction.candidate_kernels import candidate_capacity
@@ -111,19 +109,13 @@ class StepLoop:
         return self.state
 
     def _new(self, front: Front) -> sk.StepState:
-        return sk.StepState(
-            front._nodes, front.incident, front.regular,
-            List.empty_list(types.int64[::1]), List.empty_list(types.float64[:, ::1]),
-            List.empty_list(types.float64[::1]), List.empty_list(types.int64),
-            List.empty_list(types.boolean),
-            np.zeros(sk.N_COUNTERS, np.int64), np.zeros(6, np.int64), self.fp, self.tol, self.rtol,
-            np.zeros(0, np.int64), *self.offsets, *self.policy, *self.grid, *self.scratch,
-            np.empty((0, 4), np.int64), np.empty((0, 5), np.int64), np.empty((0, 4, 2)),
-            List.empty_list(types.int64[::1]), List.empty_list(types.float64[::1]),
-            np.zeros((sk.HISTORY, 4), np.int64),
-            np.zeros(0, np.bool_), np.zeros(0, np.bool_), np.zeros(0, np.int64),
-            np.zeros((0, 3)),
-        )  # fmt: skip
+        return sk.new_state(
+            (front._nodes, front.incident, front.regular),
+            (self.fp, self.tol, self.rtol, *self.offsets),
+            self.policy,
+            self.grid,
+            self.scratch,
+        )
 
     def _store(self, st: sk.StepState, front: Front, stats, dead: DeadEnds, keys: list) -> None:
         cnt, nodes, incident, regular, el, rec, rquads, _, noclose, *flags = sk.results(st)
