@@ -134,7 +134,7 @@ def near_sets(pts: np.ndarray, i: int, plan: np.ndarray, tol: np.ndarray):
     edges = np.empty(n, dtype=np.int64)
     count = 0
     for e in range(n):
-        f = (e + 1) % n
+        f = e + 1 if e + 1 < n else 0
         ax, ay, bx, by = pts[e, 0], pts[e, 1], pts[f, 0], pts[f, 1]
         if min(ax, bx) > hi_x or min(ay, by) > hi_y or max(ax, bx) < lo_x or max(ay, by) < lo_y:
             continue

@@ -74,7 +74,7 @@ def fan_points(pts: np.ndarray, i: int, width: float, radius: float, n: int) -> 
     best = np.full(n, np.inf)
     which = np.full(n, -1)
     for j in range(m):
-        offset = (j - i) % m
+        offset = j - i if j >= i else j - i + m  # (j - i) % m without a division
         if offset <= 2 or offset >= m - 2:
             continue
         dx, dy = pts[j, 0] - p0x, pts[j, 1] - p0y
@@ -162,11 +162,19 @@ def nearest_vertices(pts: np.ndarray, i: int, k: int, reach: float) -> np.ndarra
     n = len(pts)
     best_d = np.full(k, np.inf)
     best_j = np.full(k, -1)
+    px, py = pts[i, 0], pts[i, 1]
     for j in range(n):
-        offset = (j - i) % n
+        offset = j - i if j >= i else j - i + n  # (j - i) % n without a division
         if offset <= 2 or offset >= n - 2:
             continue
-        d = math.hypot(pts[j, 0] - pts[i, 0], pts[j, 1] - pts[i, 1])
+        dx, dy = pts[j, 0] - px, pts[j, 1] - py
+        # hypot(dx, dy) >= max(|dx|, |dy|) (within an ulp): a vertex whose larger coordinate
+        # difference is beyond the reach or the k-th distance with a margin is skipped
+        # unmeasured, as the test below would skip it.
+        box = max(abs(dx), abs(dy)) * (1.0 - 1e-9)
+        if box > reach or box > best_d[k - 1]:
+            continue
+        d = math.hypot(dx, dy)
         if d > reach or d >= best_d[k - 1]:
             continue
         s = k - 1

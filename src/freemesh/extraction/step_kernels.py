@@ -28,8 +28,7 @@ from numba.core import types
 from numba.experimental import structref
 
 from freemesh.extraction.candidate_kernels import _propose, _test, vertex_candidates
-from freemesh.extraction.kernels import ALL, loop_angles, mlp_forward, observe, spliced_angles
-from freemesh.extraction.validity_kernels import remaining_loops
+from freemesh.extraction.kernels import ALL, corner_angle, mlp_forward, observe, spliced_angles
 from freemesh.geom.compiled import kernel
 from freemesh.geom.planar import quad_convex
 from freemesh.geom.quality import quad_quality
@@ -525,14 +524,14 @@ def _cut(st, k: int, i: int, row: np.ndarray, quad: np.ndarray) -> None:
     for j in range(4):
         st.incident[st.el[t, j]] += 1
     st.cnt[N_NEW] = t + 1
-    flat, lengths = remaining_loops(ids, start, length, others, existing)
+    flat, lengths, src = _remaining_from(ids, start, length, others, existing)
     old_angles = st.angles[k]
     slot = st.cnt[N_CUTS] % HISTORY
     st.h_ids[slot], st.h_angles[slot] = ids, old_angles
     h = st.h_meta[slot]
     h[0], h[1], h[2], h[3] = k, len(lengths), fresh, st.origin[k]
     st.cnt[N_CUTS] += 1
-    _replace_loop(st, k, flat, lengths, fresh == 4 - length)
+    _replace_loop(st, k, (flat, lengths, src), old_angles, fresh == 4 - length)
     if len(lengths) == 1 and fresh == 4 - length:
         # No split: only the run's ends and the new corners turn anew (Front.cut).
         first = (start + length - 1) % n
@@ -540,9 +539,11 @@ def _cut(st, k: int, i: int, row: np.ndarray, quad: np.ndarray) -> None:
 
 
 @kernel
-def _replace_loop(st, k: int, flat: np.ndarray, lengths: np.ndarray, spliced: bool) -> None:
-    """Loop ``k`` replaced by the loops ``flat`` holds end to end (their angles computed unless
-    ``spliced``: the caller splices them)."""
+def _replace_loop(st, k: int, loops, old_angles: np.ndarray, spliced: bool) -> None:
+    """Loop ``k`` replaced by the loops ``(flat, lengths, src)`` holds end to end (``src``:
+    each vertex's position in the old loop, -1 for a new corner); their angles are those
+    :func:`_kept_angles` gives unless ``spliced`` (the caller splices them)."""
+    flat, lengths, src = loops
     st.ids.pop(k)
     st.pts.pop(k)
     st.angles.pop(k)
@@ -551,13 +552,112 @@ def _replace_loop(st, k: int, flat: np.ndarray, lengths: np.ndarray, spliced: bo
     at = 0
     for t in range(len(lengths)):
         lid = flat[at : at + lengths[t]].copy()
-        at += lengths[t]
         pts = st.nodes[lid]
         st.ids.insert(k + t, lid)
         st.pts.insert(k + t, pts)
-        st.angles.insert(k + t, pts[:0, 0].copy() if spliced else loop_angles(pts))
+        if spliced:
+            st.angles.insert(k + t, pts[:0, 0].copy())
+        else:
+            st.angles.insert(k + t, _kept_angles(pts, src[at : at + lengths[t]], old_angles))
+        at += lengths[t]
         st.origin.insert(k + t, -1)
         st.noclose.insert(k + t, False)
+
+
+@kernel
+def _kept_angles(pts: np.ndarray, src: np.ndarray, old_angles: np.ndarray) -> np.ndarray:
+    """:func:`freemesh.extraction.kernels.loop_angles` of a loop a cut left: a vertex whose
+    neighbours are its neighbours in the old loop keeps its old angle (the same three points:
+    the same float), the others are computed."""
+    n, n_old = len(pts), len(old_angles)
+    out = np.empty(n)
+    for t in range(n):
+        s = src[t]
+        if s >= 0 and n_old >= 3:
+            prev = src[t - 1 if t > 0 else n - 1]
+            nxt = src[t + 1 if t + 1 < n else 0]
+            if prev == (s - 1) % n_old and nxt == (s + 1) % n_old:
+                out[t] = old_angles[s]
+                continue
+        out[t] = corner_angle(pts, t)
+    return out
+
+
+@kernel
+def _remaining_from(ids, start: int, chain_len: int, others, existing):
+    """:func:`freemesh.extraction.validity_kernels.remaining_loops` with, per vertex of the
+    loops, its position in the old loop (-1 for a corner of the quad off the chain)."""
+    n = len(ids)
+    first = (start + chain_len - 1) % n
+    m = n - chain_len + 2
+    k = len(others)
+    seq = np.empty(m + k, dtype=np.int64)
+    pos = np.full(m + k, -1, dtype=np.int64)
+    flags = np.zeros(m + k, dtype=np.bool_)
+    for t in range(m):
+        pos[t] = (first + t) % n
+        seq[t] = ids[pos[t]]
+    for t in range(k):
+        seq[m + t] = others[k - 1 - t]
+        flags[m + t] = existing[k - 1 - t]
+    flat, lengths, src = _split_from(seq, flags, pos)
+    keep = lengths > 2
+    out_len = lengths[keep]
+    out = np.empty(out_len.sum(), dtype=np.int64)
+    out_src = np.empty(out_len.sum(), dtype=np.int64)
+    at, dst = 0, 0
+    for t in range(len(lengths)):
+        if lengths[t] > 2:
+            out[dst : dst + lengths[t]] = flat[at : at + lengths[t]]
+            out_src[dst : dst + lengths[t]] = src[at : at + lengths[t]]
+            dst += lengths[t]
+        at += lengths[t]
+    return out, out_len, out_src
+
+
+@kernel
+def _split_from(seq: np.ndarray, revisit: np.ndarray, pos: np.ndarray):
+    """:func:`freemesh.extraction.validity_kernels.split_at_revisits`, ``pos`` carried along
+    with ``seq`` (a copy of its steps: the same pieces in the same order)."""
+    stack_s, stack_r, stack_p = [seq.copy()], [revisit.copy()], [pos.copy()]
+    out_s, out_p = [], []
+    while len(stack_s):
+        s, r, p = stack_s.pop(), stack_r.pop(), stack_p.pop()
+        m = len(s)
+        sa, sb = -1, -1
+        for j in range(m):
+            if not r[j]:
+                continue
+            for t in range(m):
+                if s[t] == s[j] and not r[t]:
+                    sa, sb = t, j
+                    break
+            if sa >= 0:
+                break
+        if sa < 0:
+            out_s.append(s)
+            out_p.append(p)
+            continue
+        r = r.copy()
+        r[sb] = False
+        a, b = min(sa, sb), max(sa, sb)
+        stack_s.append(s[a:b].copy())
+        stack_r.append(r[a:b].copy())
+        stack_p.append(p[a:b].copy())
+        stack_s.append(np.concatenate((s[b:], s[:a])))
+        stack_r.append(np.concatenate((r[b:], r[:a])))
+        stack_p.append(np.concatenate((p[b:], p[:a])))
+    lengths = np.empty(len(out_s), dtype=np.int64)
+    for q in range(len(out_s)):
+        lengths[q] = len(out_s[q])
+    flat = np.empty(lengths.sum(), dtype=np.int64)
+    src = np.empty(lengths.sum(), dtype=np.int64)
+    at = 0
+    for q in range(len(out_s)):
+        flat[at : at + lengths[q]] = out_s[q]
+        src[at : at + lengths[q]] = out_p[q]
+        at += lengths[q]
+    return flat, lengths, src
 
 
 @kernel
