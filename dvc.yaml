@@ -174,6 +174,7 @@ stages:
         - src/freemesh/extraction/state.py
         - src/freemesh/extraction/step_kernels.py
         - src/freemesh/extraction/step_loop.py
+        - src/freemesh/extraction/step_state.py
         - src/freemesh/extraction/validity_kernels.py
         - src/freemesh/extraction/vertex_search.py
         - src/freemesh/extraction/worst_quads.py
@@ -247,6 +248,7 @@ stages:
       - src/freemesh/extraction/state.py
       - src/freemesh/extraction/step_kernels.py
       - src/freemesh/extraction/step_loop.py
+      - src/freemesh/extraction/step_state.py
       - src/freemesh/extraction/validity_kernels.py
       - src/freemesh/extraction/vertex_search.py
       - src/freemesh/extraction/worst_quads.py

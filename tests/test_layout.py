@@ -22,7 +22,7 @@ ALLOWED = {
     "pipeline": {"geom", "io", "extraction", "learn", "assess"},
     # The user-facing layer: the Python API, batches, the command line.
     "api": {"geom", "io", "extraction", "assess"},
-    "batch": {"geom", "io", "extraction"},
+    "batch": {"geom", "io", "extraction", "api"},  # each input through the API's front door
     "cli": {"geom", "io", "extraction", "learn", "assess", "pipeline", "api", "batch"},
 }
 

@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from freemesh.extraction import step_kernels as sk
+from freemesh.extraction import step_state as ss
 from freemesh.extraction.candidate_kernels import candidate_capacity
 from freemesh.extraction.dead_ends import DeadEnds
 from freemesh.extraction.front import Front, Loop
@@ -39,7 +40,7 @@ class StepLoop:
         #: The step bound and the relaxed tolerances of the pass.
         self.max_steps, relaxed = bounds
         self.rtol = _tolerance_array(relaxed)
-        self.state: sk.StepState | None = None
+        self.state: ss.StepState | None = None
         self.tol = _tolerance_array(cfg.tolerances)
         self.tolerances = cfg.tolerances
         self.fp = np.array(
@@ -80,13 +81,13 @@ class StepLoop:
             bar.update(len(front.elements) - bar.n)
         return why
 
-    def _load(self, front: Front, stats, dead: DeadEnds, bans: dict) -> sk.StepState:
-        cnt = np.zeros(sk.N_COUNTERS, dtype=np.int64)
-        cnt[sk.N_NODES], cnt[sk.STEPS], cnt[sk.CHECKS] = front.n_nodes, stats.steps, stats.checks
-        cnt[sk.FIRST], cnt[sk.FALLBACKS], cnt[sk.N_DEAD] = (
+    def _load(self, front: Front, stats, dead: DeadEnds, bans: dict) -> ss.StepState:
+        cnt = np.zeros(ss.N_COUNTERS, dtype=np.int64)
+        cnt[ss.N_NODES], cnt[ss.STEPS], cnt[ss.CHECKS] = front.n_nodes, stats.steps, stats.checks
+        cnt[ss.FIRST], cnt[ss.FALLBACKS], cnt[ss.N_DEAD] = (
             stats.first_choice, stats.fallbacks, len(dead._nodes),
         )  # fmt: skip
-        cnt[sk.RELAXED] = stats.relaxed
+        cnt[ss.RELAXED] = stats.relaxed
         ip = np.array(
             [*self.ip, stats.budget, self.max_steps, False, len(front.elements)],
             dtype=np.int64,
@@ -99,7 +100,7 @@ class StepLoop:
             self.state = self._new(front)
         angles, ids, starts = front.joined()
         where = np.ascontiguousarray(dead._where, dtype=np.float64).reshape(-1, 3)
-        sk.reload(
+        ss.reload(
             self.state,
             (angles, ids, starts, noclose),
             (front._nodes, front.incident, front.regular),
@@ -108,8 +109,8 @@ class StepLoop:
         )
         return self.state
 
-    def _new(self, front: Front) -> sk.StepState:
-        return sk.new_state(
+    def _new(self, front: Front) -> ss.StepState:
+        return ss.new_state(
             (front._nodes, front.incident, front.regular),
             (self.fp, self.tol, self.rtol, *self.offsets),
             self.policy,
@@ -117,25 +118,25 @@ class StepLoop:
             self.scratch,
         )
 
-    def _store(self, st: sk.StepState, front: Front, stats, dead: DeadEnds, keys: list) -> None:
-        cnt, nodes, incident, regular, el, rec, rquads, _, noclose, *flags = sk.results(st)
-        stats.steps, stats.checks = int(cnt[sk.STEPS]), int(cnt[sk.CHECKS])
-        stats.relaxed = int(cnt[sk.RELAXED])
-        stats.first_choice, stats.fallbacks = int(cnt[sk.FIRST]), int(cnt[sk.FALLBACKS])
+    def _store(self, st: ss.StepState, front: Front, stats, dead: DeadEnds, keys: list) -> None:
+        cnt, nodes, incident, regular, el, rec, rquads, _, noclose, *flags = ss.results(st)
+        stats.steps, stats.checks = int(cnt[ss.STEPS]), int(cnt[ss.CHECKS])
+        stats.relaxed = int(cnt[ss.RELAXED])
+        stats.first_choice, stats.fallbacks = int(cnt[ss.FIRST]), int(cnt[ss.FALLBACKS])
         for r in range(len(Rule)):
-            stats.rule_counts[r] += int(cnt[sk.R0 + r])
-        n_dead = int(cnt[sk.N_DEAD])
+            stats.rule_counts[r] += int(cnt[ss.R0 + r])
+        n_dead = int(cnt[ss.N_DEAD])
         dead.floor, dead.full = flags[0], flags[1]
         dead._nodes, dead._where = flags[2][:n_dead].copy(), flags[3][:n_dead].copy()
-        made = int(cnt[sk.N_NEW])
+        made = int(cnt[ss.N_NEW])
         if made == 0:
             _closed(front.loops, noclose, self.tolerances)
             return
-        front._nodes, front.n_nodes = nodes, int(cnt[sk.N_NODES])
+        front._nodes, front.n_nodes = nodes, int(cnt[ss.N_NODES])
         front.incident, front.regular = incident, regular
         old = front.loops
         self._history(st, front, old)
-        ids, angles, starts, origin = sk.joined(st)
+        ids, angles, starts, origin = ss.joined(st)
         front.loops = [
             old[o] if o >= 0 else _loop(front, ids[starts[j] : starts[j + 1]], angles, starts, j)
             for j, o in enumerate(origin.tolist())
@@ -149,7 +150,7 @@ class StepLoop:
     def _history(st, front: Front, old: list[Loop]) -> None:
         """The undo entries of the compiled cuts (the last ``HISTORY``), oldest first; a loop
         made in compiled code is made a :class:`Loop` only if a cut is undone."""
-        meta, ids, angles, starts = sk.history(st)
+        meta, ids, angles, starts = ss.history(st)
         for t, (k, made, fresh, o) in enumerate(meta.tolist()):
             lp = old[o] if o >= 0 else _OldLoop(ids, angles, starts[t], starts[t + 1])
             front.history.append((k, lp, made, fresh))

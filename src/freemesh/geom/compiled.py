@@ -12,7 +12,9 @@ package is a :func:`kernel` (a test checks that the files that define one are li
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
+import pickle
 from pathlib import Path
 
 import numba as nb
@@ -31,6 +33,7 @@ KERNEL_FILES = (
     "extraction/validity_kernels.py",
     "extraction/candidate_kernels.py",
     "extraction/step_kernels.py",
+    "extraction/step_state.py",
     "extraction/cleanup_kernels.py",
     "extraction/cleanup_search.py",
     "extraction/smoothing.py",
@@ -66,7 +69,23 @@ def _stamped_cache():
     )
     locators = [type(f"Stamped{b.__name__}", (Stamped, b), {}) for b in bases]
     impl = type("StampedImpl", (caching.CompileResultCacheImpl,), {"_locator_classes": locators})
-    return type("StampedCache", (caching.FunctionCache,), {"_impl_class": impl})
+
+    class StampedCache(caching.FunctionCache):
+        _impl_class = impl
+
+        def load_overload(self, sig, target_context):
+            # numba unpickles a cache index before it compares its stamp, so an index written
+            # by another version of the package, whose types have since moved or been renamed,
+            # raises instead of missing: it is stale whatever it says, and removed (the
+            # function is compiled anew and the index rewritten).
+            try:
+                return super().load_overload(sig, target_context)
+            except (AttributeError, ImportError, EOFError, TypeError, pickle.UnpicklingError):
+                with contextlib.suppress(OSError):
+                    Path(self._cache_file._index_path).unlink()
+                return None
+
+    return StampedCache
 
 
 _CACHE = _stamped_cache()
