@@ -14,8 +14,8 @@ import sys
 from collections.abc import Iterator
 from pathlib import Path
 
-#: What the note says a cold compile takes (measured: 74 s, and 121 s with other work beside
-#: it, on 2 cores at this version).
+#: What the note says a cold compile takes (measured on 2 cores: 122 s alone with the compiled
+#: step loop; before it, 74 s alone and 121 s with other work beside it).
 USUAL_COMPILE = "about one to two minutes"
 
 
