@@ -41,7 +41,7 @@ import numpy as np
 
 from freemesh.errors import BaselineError, one_line
 from freemesh.geom.domain import Domain
-from freemesh.geom.mesh import Mesh
+from freemesh.geom.mesh import Mesh, joined_nodes
 from freemesh.geom.regions import RegionSet
 from freemesh.io.domain_files import load_domain
 from freemesh.io.gmsh_lock import GMSH_LOCK
@@ -135,16 +135,9 @@ def gmsh_geometry_mesh(geometry: Domain | RegionSet, method: Method, seed: int =
     if isinstance(geometry, Domain):
         return gmsh_quad_mesh(geometry, method, seed)
     meshes = [gmsh_quad_mesh(part, method, seed) for part in geometry.parts]
-    every = np.concatenate([m.nodes for m in meshes])
-    extent = float(np.ptp(every, axis=0).max())
+    extent = float(np.ptp(np.concatenate([m.nodes for m in meshes]), axis=0).max())
     # One key per node, on a grid far finer than any element and far coarser than rounding.
-    keys = np.round(every / (1e-9 * extent)).astype(np.int64)
-    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
-    keep = np.sort(first)
-    renumber = np.empty(len(every), dtype=np.int64)
-    renumber[keep] = np.arange(len(keep))
-    index = renumber[first[inverse.reshape(-1)]]
-    offsets = np.cumsum([0] + [len(m.nodes) for m in meshes])
+    nodes, index, offsets = joined_nodes(meshes, grid=1e-9 * extent)
     quads = np.concatenate([index[m.quads + offsets[k]] for k, m in enumerate(meshes)])
     tris = np.concatenate(
         [index[m.triangles.reshape(-1, 3) + offsets[k]] for k, m in enumerate(meshes)]
@@ -160,7 +153,7 @@ def gmsh_geometry_mesh(geometry: Domain | RegionSet, method: Method, seed: int =
         "regions": list(geometry.names),
     }
     return Mesh(
-        nodes=every[keep], quads=quads, triangles=tris, meta=meta, quad_region=region
+        nodes=nodes, quads=quads, triangles=tris, meta=meta, quad_region=region
     ).oriented()
 
 

@@ -20,7 +20,7 @@ from freemesh.extraction.mesher import MesherConfig
 from freemesh.extraction.policy import Policy
 from freemesh.geom.discretise import check_spacing
 from freemesh.geom.domain import Domain
-from freemesh.geom.mesh import Mesh, mesh_edges
+from freemesh.geom.mesh import Mesh, joined_nodes, mesh_edges
 from freemesh.geom.regions import RegionSet, halved
 
 #: How many times a geometry that no rung meshes gets its boundary segments halved.
@@ -127,16 +127,9 @@ def mesh_regions(
 def join_meshes(meshes: list[Mesh]) -> tuple[np.ndarray, np.ndarray]:
     """Nodes and quads of ``meshes`` side by side, nodes at bitwise-equal coordinates made one
     (the first mesh's index kept)."""
-    every = np.concatenate([m.nodes for m in meshes])
-    _, first, inverse = np.unique(every, axis=0, return_index=True, return_inverse=True)
-    # Renumber in order of first appearance so the first mesh's nodes keep their indices.
-    keep = np.sort(first)
-    new_index = np.empty(len(every), dtype=np.int64)
-    new_index[keep] = np.arange(len(keep))
-    index = new_index[first[inverse.reshape(-1)]]
-    offsets = np.cumsum([0] + [len(m.nodes) for m in meshes])
+    nodes, index, offsets = joined_nodes(meshes)
     quads = np.concatenate([index[m.quads + offsets[k]] for k, m in enumerate(meshes)])
-    return every[keep], quads
+    return nodes, quads
 
 
 def _interface_edges(regions: RegionSet) -> int:

@@ -112,3 +112,21 @@ def node_valence(n_nodes: int, *element_arrays: np.ndarray) -> np.ndarray:
     """The number of distinct edges at every node (0 for a node no element uses)."""
     edges, _ = mesh_edges(*element_arrays)
     return np.bincount(edges.reshape(-1), minlength=n_nodes)
+
+
+def joined_nodes(
+    meshes: list[Mesh], grid: float | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The nodes of ``meshes`` made one where their coordinates are equal (bitwise, or on the
+    same point of a grid of spacing ``grid``), in order of first appearance: the joined nodes,
+    each old node's new index (old nodes numbered mesh after mesh) and each mesh's offset."""
+    every = np.concatenate([m.nodes for m in meshes])
+    keys = every if grid is None else np.round(every / grid).astype(np.int64)
+    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    # Renumber in order of first appearance so the first mesh's nodes keep their indices.
+    keep = np.sort(first)
+    new_index = np.empty(len(every), dtype=np.int64)
+    new_index[keep] = np.arange(len(keep))
+    index = new_index[first[inverse.reshape(-1)]]
+    offsets = np.cumsum([0] + [len(m.nodes) for m in meshes])
+    return every[keep], index, offsets
