@@ -200,6 +200,7 @@ stages:
         - src/freemesh/learn/dense.py
         - src/freemesh/learn/evolve.py
         - src/freemesh/learn/experience.py
+        - src/freemesh/learn/expert.py
         - src/freemesh/learn/fnn.py
         - src/freemesh/pipeline/config.py
         - src/freemesh/pipeline/headline.py

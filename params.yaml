@@ -54,12 +54,12 @@ fnn:
 evolve:
   rounds: 3
   search: best
-  samples: cumulative
+  samples: evolved
   max_samples: 400000
   a2c_share: 0.25
   warm_start: false
   partial_meshes: false
-  teacher: cleaned
+  teacher: search
   regular_only: true
   domains:
   - domains/pentagon.json

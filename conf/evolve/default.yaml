@@ -4,8 +4,10 @@
 rounds: 3
 # Mesher mode while evolving: "best" (search-improved) or "first" (the policy alone).
 search: best
-# "cumulative": train on all samples so far (capped); "previous": on the last round's only.
-samples: cumulative
+# "cumulative": train on all samples so far (capped); "evolved": on the evolution
+# rounds' samples so far (capped), the A2C samples left out from round 1 on (expert
+# iteration: the search's choices only); "previous": on the last round's only.
+samples: evolved
 # cap on the cumulative sample set
 max_samples: 400000
 # Share of the cap kept for A2C samples (the A2C -> FNN chain reaches the shipped policy).
@@ -14,11 +16,13 @@ a2c_share: 0.25
 warm_start: false
 # learn from the quads of a domain the mesher did not finish
 partial_meshes: false
-# The teacher the samples are extracted from: "cleaned", the mesher's mesh after the
-# topological clean-up and smoothing (``freemesh mesh``'s output: the policy learns from
-# meshes whose nodes were made regular), or "mesher", the mesh as the policy cut it (the
-# paper's, and before issue 9 ours: evolution tripled the policy's singularity).
-teacher: cleaned
+# The teacher the samples come from: "search", the cuts the mesher's search kept while
+# meshing (:mod:`freemesh.learn.expert`: expert iteration, the policy learns to propose
+# what the search chooses); "cleaned", experience extraction from the mesher's mesh after
+# the topological clean-up and smoothing (``freemesh mesh``'s output); or "mesher",
+# extraction from the mesh as the policy cut it (the paper's; before issue 9 ours:
+# evolution tripled the policy's singularity).
+teacher: search
 # Learn only from the good elements whose interior nodes all have four neighbours: the
 # policy is shown regular neighbourhoods only. False: every good element (the paper's).
 regular_only: true

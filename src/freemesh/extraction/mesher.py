@@ -188,6 +188,26 @@ class MeshingStats:
     checks: int = 0
     budget: int = 0
     rule_counts: dict[int, int] = field(default_factory=lambda: {int(r): 0 for r in Rule})
+    #: With a list: the search's choices as the front keeps them (:class:`Choice`, one per
+    #: element the policy's search cut, taken back with the element when it is undone).
+    choices: list | None = None
+    #: The last candidate :func:`~freemesh.extraction.vertex_search.at_vertex` returned, with
+    #: what the policy saw there (kept only while ``choices`` is a list).
+    observed: tuple | None = None
+
+
+@dataclass(frozen=True)
+class Choice:
+    """One cut chosen by the search: the element's index in the front, ``S_t`` at its
+    reference vertex, the rule, and the rule's output point in the frame the policy's point is
+    read in (eq. 13's, its unit pulled by the size field): what the policy would have had to
+    propose for its own first proposal to be the one cut (expert iteration's target)."""
+
+    element: int
+    state: np.ndarray
+    rule: int
+    point: np.ndarray
+    quality: float
 
 
 def _ring_offsets(radii: tuple[float, ...], n: int) -> np.ndarray:
@@ -197,9 +217,15 @@ def _ring_offsets(radii: tuple[float, ...], n: int) -> np.ndarray:
 
 
 def mesh_domain(
-    domain: Domain, policy: Policy, config: MesherConfig | None = None, seed: int = 0
+    domain: Domain,
+    policy: Policy,
+    config: MesherConfig | None = None,
+    seed: int = 0,
+    choices: list | None = None,
 ) -> Mesh:
-    """Mesh ``domain`` with ``policy``; deterministic (``seed`` is recorded, not needed)."""
+    """Mesh ``domain`` with ``policy``; deterministic (``seed`` is recorded, not needed).
+    With ``choices`` (a list) the search's kept choices are appended to it (:class:`Choice`;
+    the steps then run in Python, which observes every one)."""
     cfg = config or MesherConfig()
     if cfg.tolerances.min_area == 0.0:
         # No quad smaller than a tenth of the shortest boundary segment, squared.
@@ -220,7 +246,7 @@ def mesh_domain(
         expected = expected_quads(front)
         bar = counter(expected, f"meshing {domain.name}", "quad") if expected >= 20_000 else None
         try:
-            stats = extract_all(front, policy, cfg, sizes, bar)
+            stats = extract_all(front, policy, cfg, sizes, bar, choices)
         finally:
             if bar is not None:
                 bar.close()
@@ -275,17 +301,23 @@ def _stuck(front: Front, stats: MeshingStats, why: str) -> MeshingError:
 
 
 def extract_all(
-    front: Front, policy: Policy, cfg: MesherConfig, sizes: SizeField | None = None, bar=None
+    front: Front,
+    policy: Policy,
+    cfg: MesherConfig,
+    sizes: SizeField | None = None,
+    bar=None,
+    choices: list | None = None,
 ) -> MeshingStats:
     """Cut quads off ``front`` until it is empty (the region is full); ``sizes`` is the size
     field the policy's points follow by ``cfg.size_pull``; ``bar`` (tqdm, or None) is moved on
-    to the number of quads every 512 steps.
+    to the number of quads every 512 steps; ``choices`` (a list, or None) receives the search's
+    kept choices (:class:`Choice`).
 
     When no quad is acceptable anywhere, the last cuts are taken back (1, 2, 4, ... of them, at
     most ``max_backtracks`` times in all) and the choice made at that point is banned there, so
     the search goes another way; the bans of deeper states are forgotten.
     """
-    stats = MeshingStats()
+    stats = MeshingStats(choices=choices)
     expected = expected_quads(front)
     stats.budget = cfg.checks_per_quad * expected + cfg.checks_extra
     offsets = _ring_offsets(cfg.rings, cfg.ring_points)
@@ -306,7 +338,7 @@ def extract_all(
     search_until = 0
     dead = None if plain else DeadEnds()
     compiled, step_first = None, False
-    if STEP_LOOP == "compiled" and step_loop.usable(policy, cfg):
+    if STEP_LOOP == "compiled" and step_loop.usable(policy, cfg) and choices is None:
         compiled = step_loop.StepLoop(
             policy, cfg, sizes, (best_offsets, offsets), (max_steps, relaxed)
         )
@@ -389,6 +421,8 @@ def extract_all(
             for _ in range(min(depth, len(front.history))):
                 front.undo()
                 last = keys.pop()
+            if choices:
+                choices[:] = [c for c in choices if c.element < len(front.elements)]
             if isinstance(last, step_loop.CompiledCut):
                 last = last.candidate()
             if isinstance(last, Candidate):
@@ -402,6 +436,10 @@ def extract_all(
                 dead.clear()
             continue
         stats.rule_counts[int(cand.rule)] += 1
+        if choices is not None and stats.observed is not None and stats.observed[0] is cand:
+            _, s, rule, point, quality = stats.observed
+            choices.append(Choice(len(front.elements), s, rule, point, quality))
+        stats.observed = None
         keys.append(cand)
         rules.apply(front, cand)
         if dead is not None:

@@ -44,6 +44,7 @@ from freemesh.io.domain_files import load_domain
 from freemesh.io.progress import progress
 from freemesh.io.project_domains import EVOLUTION_DOMAINS, VALIDATION_DOMAINS
 from freemesh.learn.experience import ExtractionConfig, extract_samples
+from freemesh.learn.expert import choice_samples
 from freemesh.learn.fnn import FNNConfig, sample_origins, train_fnn
 
 
@@ -52,18 +53,22 @@ class EvolveConfig:
     rounds: int = 3  #: self-evolution rounds (Table 6 shows four)
     #: Mesher mode while evolving: "best" (search-improved) or "first" (the policy alone).
     search: Literal["best", "first"] = "best"
-    #: "cumulative": train on all samples so far (capped); "previous": on the last round's only.
-    samples: Literal["cumulative", "previous"] = "cumulative"
+    #: "cumulative": train on all samples so far (capped); "evolved": on the evolution
+    #: rounds' samples so far (capped), the A2C samples left out from round 1 on (expert
+    #: iteration: the search's choices only); "previous": on the last round's only.
+    samples: Literal["cumulative", "evolved", "previous"] = "evolved"
     max_samples: int = 400_000  #: cap on the cumulative sample set
     #: Share of the cap kept for A2C samples (the A2C -> FNN chain reaches the shipped policy).
     a2c_share: float = 0.25
     warm_start: bool = False  #: continue training the previous round's network
     partial_meshes: bool = False  #: learn from the quads of a domain the mesher did not finish
-    #: The teacher the samples are extracted from: "cleaned", the mesher's mesh after the
-    #: topological clean-up and smoothing (``freemesh mesh``'s output: the policy learns from
-    #: meshes whose nodes were made regular), or "mesher", the mesh as the policy cut it (the
-    #: paper's, and before issue 9 ours: evolution tripled the policy's singularity).
-    teacher: Literal["mesher", "cleaned"] = "cleaned"
+    #: The teacher the samples come from: "search", the cuts the mesher's search kept while
+    #: meshing (:mod:`freemesh.learn.expert`: expert iteration, the policy learns to propose
+    #: what the search chooses); "cleaned", experience extraction from the mesher's mesh after
+    #: the topological clean-up and smoothing (``freemesh mesh``'s output); or "mesher",
+    #: extraction from the mesh as the policy cut it (the paper's; before issue 9 ours:
+    #: evolution tripled the policy's singularity).
+    teacher: Literal["search", "mesher", "cleaned"] = "search"
     #: Learn only from the good elements whose interior nodes all have four neighbours: the
     #: policy is shown regular neighbourhoods only. False: every good element (the paper's).
     regular_only: bool = True
@@ -233,9 +238,11 @@ def evolve_round(
     mesher_cfg = replace(mesher, choose=cfg.search)
     meshed = []
     total = valid = failed = 0
+    new: list[pd.DataFrame] = []
     for domain in progress(domains, f"evolution round {round_index}", unit="domain"):
+        choices: list | None = [] if cfg.teacher == "search" else None
         try:
-            mesh = mesh_domain(domain, policy, mesher_cfg)
+            mesh = mesh_domain(domain, policy, mesher_cfg, choices=choices)
         except MeshingError as exc:
             failed += 1
             if not (cfg.partial_meshes and exc.partial is not None and len(exc.partial.quads)):
@@ -248,17 +255,21 @@ def evolve_round(
         total += len(q)
         valid += int(np.count_nonzero(q > extraction.threshold))
         meshed.append((domain, mesh, q))
-    chosen = _chosen_elements(meshed, extraction.threshold, cfg, round_index)
-    new: list[pd.DataFrame] = []
-    for (domain, mesh, q), only in zip(meshed, chosen, strict=True):
-        source = f"r{round_index}:{domain.name}"
-        unit = _mesher_unit(domain, mesher_cfg.size_pull)
-        new.append(extract_samples(mesh.nodes, mesh.quads, extraction, source, q, only, unit))
+        if choices is not None:
+            new.append(choice_samples(choices, f"r{round_index}:{domain.name}", extraction.rules))
+    if cfg.teacher != "search":
+        chosen = _chosen_elements(meshed, extraction.threshold, cfg, round_index)
+        for (domain, mesh, q), only in zip(meshed, chosen, strict=True):
+            source = f"r{round_index}:{domain.name}"
+            unit = _mesher_unit(domain, mesher_cfg.size_pull)
+            new.append(extract_samples(mesh.nodes, mesh.quads, extraction, source, q, only, unit))
     fresh = pd.concat(new, ignore_index=True) if new else samples.iloc[:0]
     if cfg.samples == "previous":
         # The paper trains on the last meshing's samples; with none, on what it had.
         grown = fresh if len(fresh) >= 2 else samples
     else:
+        if cfg.samples == "evolved":
+            samples = samples[~samples["source"].astype(str).str.startswith("a2c:").to_numpy()]
         grown = pd.concat([samples, fresh], ignore_index=True)
         grown = cap_samples(grown, cfg.max_samples, cfg.a2c_share, fnn.seed + round_index)
     fnn_cfg = replace(fnn, seed=fnn.seed + round_index)

@@ -317,6 +317,9 @@ def main(argv: list[str] | None = None) -> None:
     """``python -m freemesh.pipeline.config [OVERRIDE ...]``: write params.yaml composed from
     conf/ (as ``dvc exp run`` does); ``--write-conf``: conf/*/default.yaml from the schema."""
     args = sys.argv[1:] if argv is None else argv
+    if any(a in ("-h", "--help") for a in args):
+        print(" ".join(main.__doc__.split()))
+        return
     if args == ["--write-conf"]:
         for path in write_conf():
             print(f"wrote {path}")
