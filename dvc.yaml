@@ -231,6 +231,7 @@ stages:
       - src/freemesh/assess/report.py
       - src/freemesh/errors.py
       - src/freemesh/extraction/attempts.py
+      - src/freemesh/extraction/baseline_policies.py
       - src/freemesh/extraction/candidate_kernels.py
       - src/freemesh/extraction/cleanup.py
       - src/freemesh/extraction/cleanup_kernels.py

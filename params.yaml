@@ -183,6 +183,11 @@ evaluate:
   fe_accuracy: true
   fe_pair: true
   select_round: best
+  ablation:
+  - constant
+  - geometric
+  - random
+  ablation_seed: 0
 baselines:
   methods:
   - blossom

@@ -359,6 +359,8 @@ POLICY_DAMAGES: dict[str, Callable[[dict[str, np.ndarray]], dict]] = {
     "inf-weight": _poke(float("inf")),
     "nan-mean": _poke(float("nan"), "mean"),
     "inf-std": _poke(float("inf"), "std"),
+    # finite in float64, beyond float32: the forward pass overflows to NaN outputs
+    "huge-weights": _set("w0", lambda w: np.full(w.shape, 1e300)),
     "zero-std": _set("std", np.zeros_like),
     "negative-std": _set("std", lambda s: -np.abs(s)),
     "w1-wrong-rows": _set("w1", lambda w: w[:-4]),

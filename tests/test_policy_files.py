@@ -44,6 +44,8 @@ DAMAGE = {
     "nan weights": ({"w2": np.full_like(W["w2"], np.nan)}, "array 'w2' has a non-finite"),
     "inf bias": ({"b5": np.full_like(W["b5"], np.inf)}, "array 'b5' has a non-finite"),
     "nan mean": ({"mean": np.full(16, np.nan, np.float32)}, "array 'mean' has a non-finite"),
+    "huge weights": ({"w0": np.full(W["w0"].shape, 1e300)}, "'w0' has a value beyond float32"),
+    "huge mean": ({"mean": np.full(16, -1e39)}, "'mean' has a value beyond float32"),
     "wrong shape": ({"w3": W["w3"][:5]}, "w3 have shape (5, 32), not (64, m)"),
     "bias shape": ({"b1": W["b1"][:7]}, "bias b1 has shape (7,), not (128,)"),
     "1d weights": ({"w0": W["w0"].ravel()}, "w0 have shape (1024,)"),

@@ -49,3 +49,9 @@ fe_pair: true
 # Which evolution round is evaluated (and shipped): "best" by its validation score, or
 # "last" (the paper's self-evolution ships its last round).
 select_round: best
+# The ablation: ``domains`` (the project's, not D1-D10) meshed also by each of these
+# non-learned policies (:mod:`freemesh.extraction.baseline_policies`) with the same
+# ``mesher`` settings, beside the evaluated policy; [] turns it off.
+ablation: [constant, geometric, random]
+# The seed of the ablation's random policy.
+ablation_seed: 0

@@ -24,6 +24,7 @@ evaluate:
   paper_domains: false
   baselines: [delquad]
   pictures: true  # one domain: six meshes (FreeMesh and Gmsh), a few seconds
+  ablation: [constant, geometric, random]  # on its one domain: three meshings more
 baselines:
   domains: [domains/pentagon.json]
 evolve_rounds:

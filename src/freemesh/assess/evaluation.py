@@ -26,6 +26,7 @@ from freemesh.assess.fe_accuracy import poisson_errors
 from freemesh.assess.metrics import QUALITY_KEYS, mesh_quality
 from freemesh.errors import BaselineError, MeshingError
 from freemesh.extraction.attempts import cleaned, mesh_until_done
+from freemesh.extraction.baseline_policies import baseline_policy
 from freemesh.extraction.mesher import MesherConfig
 from freemesh.geom.generate import refine
 from freemesh.geom.mesh import Mesh
@@ -71,6 +72,16 @@ class EvalConfig:
     #: Which evolution round is evaluated (and shipped): "best" by its validation score, or
     #: "last" (the paper's self-evolution ships its last round).
     select_round: Literal["best", "last"] = "best"
+    #: The ablation: ``domains`` (the project's, not D1-D10) meshed also by each of these
+    #: non-learned policies (:mod:`freemesh.extraction.baseline_policies`) with the same
+    #: ``mesher`` settings, beside the evaluated policy; [] turns it off.
+    ablation: tuple[Literal["constant", "geometric", "random"], ...] = (
+        "constant",
+        "geometric",
+        "random",
+    )
+    #: The seed of the ablation's random policy.
+    ablation_seed: int = 0
 
 
 def evaluate_domains(
@@ -149,6 +160,67 @@ def evaluate_domains(
                 if keep_meshes:
                     meshes[(Path(path).stem, method)] = mesh
     return pd.DataFrame(rows), meshes
+
+
+def ablation_rows(
+    paths: list[Path],
+    like,
+    names: tuple[str, ...],
+    mesher: MesherConfig | None = None,
+    seed: int = 0,
+) -> pd.DataFrame:
+    """One row per (domain, non-learned policy ``names``), as :func:`evaluate_domains` has its
+    ``freemesh`` row: the same ladder and clean-up (``mesher``), the policies shaped like
+    ``like`` (:func:`freemesh.extraction.baseline_policies.baseline_policy`); ``method`` is the
+    policy's name, ``ok`` False (with the error) where it finished nothing."""
+    mesher = mesher or MesherConfig()
+    rows = []
+    for name in names:
+        policy = baseline_policy(name, like, seed)
+        for path in progress(paths, f"ablation: {name}", unit="domain"):
+            try:
+                mesh = mesh_until_done(load_domain(path), policy, mesher)
+            except MeshingError as exc:
+                rows.append(
+                    {"domain": Path(path).stem, "method": name, "ok": False, "error": str(exc)}
+                )
+                continue
+            rows.append(_row(Path(path), name, mesh, mesh.meta["seconds"], True))
+    return pd.DataFrame(rows, columns=None if rows else ["domain", "method", "ok", "error"])
+
+
+def learning_gain(shipped: pd.DataFrame, baseline: pd.DataFrame) -> dict:
+    """The ablation of one non-learned policy: ``baseline``'s rows against ``shipped``'s (the
+    evaluated policy's ``freemesh`` rows on the same domains).
+
+    ``{"domains", "finished", "shipped_finished", "both", "mean", "shipped_mean", "gain"}``:
+    the domains tried, finished by each, finished by both; the seven means of each over the
+    domains both finished (None when there are none); and the learning gain per metric,
+    shipped minus baseline for a metric where higher is better and baseline minus shipped where
+    lower is, so that a positive gain always means the learned policy did better.
+    """
+    ok_b = baseline[baseline["ok"]].set_index("domain") if len(baseline) else pd.DataFrame()
+    ok_s = shipped[shipped["ok"]].set_index("domain")
+    both = sorted(set(ok_b.index) & set(ok_s.index))
+    out = {
+        "domains": int(baseline["domain"].nunique()) if len(baseline) else 0,
+        "finished": len(ok_b),
+        "shipped_finished": len(ok_s),
+        "both": len(both),
+        "mean": None,
+        "shipped_mean": None,
+        "gain": None,
+    }
+    if both:
+        mb = {m: float(ok_b.loc[both, m].astype(float).mean()) for m in SEVEN}
+        ms = {m: float(ok_s.loc[both, m].astype(float).mean()) for m in SEVEN}
+        sign = {m: 1.0 if HIGHER_IS_BETTER[m] else -1.0 for m in SEVEN}
+        out |= {
+            "mean": mb,
+            "shipped_mean": ms,
+            "gain": {m: sign[m] * (ms[m] - mb[m]) for m in SEVEN},
+        }
+    return out
 
 
 def _row(path: Path, method: str, mesh: Mesh, seconds: float, cleaned_boundary: bool) -> dict:

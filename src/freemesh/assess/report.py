@@ -104,13 +104,63 @@ def fe_section(ok: pd.DataFrame) -> list[str]:
     return [*lines, ""]
 
 
+#: What each non-learned policy of the ablation is (:mod:`freemesh.extraction.baseline_policies`).
+ABLATION_POLICIES = {
+    "constant": "always rule 3 at (1, 1): a unit square on P0-Pr1 (zero weights, a fixed bias)",
+    "geometric": "the hand-written rule (GeometricPolicy)",
+    "random": "the same network with seeded normal weights of the trained layers' spread",
+}
+
+
+def ablation_section(ablation: dict[str, dict]) -> list[str]:
+    """The report's ablation section: per non-learned policy
+    (:func:`freemesh.assess.evaluation.learning_gain`), the domains it finished beside the
+    learned policy's, and the seven means of both over the domains both finished with the
+    learning gain."""
+    lines = [
+        "## Ablation: the learned policy against non-learned ones",
+        "",
+        "The project's own domains (`evaluate.domains`) meshed by each non-learned policy with "
+        "the same mesher settings (ladder, clean-up). Gain = learned minus baseline where higher "
+        "is better, baseline minus learned where lower is better: **positive means learning "
+        "helps**. Means over the domains both finished.",
+        "",
+    ]
+    for name, a in ablation.items():
+        lines += [
+            f"### {name}: {ABLATION_POLICIES.get(name, name)}",
+            "",
+            f"Finished {a['finished']} of {a['domains']} domains (the learned policy: "
+            f"{a['shipped_finished']}); both: {a['both']}.",
+            "",
+        ]
+        if a["gain"] is None:
+            lines += ["No domain finished by both: no means to compare.", ""]
+            continue
+        table = pd.DataFrame(
+            {
+                "learned": pd.Series(a["shipped_mean"]),
+                name: pd.Series(a["mean"]),
+                "gain": pd.Series(a["gain"]),
+            }
+        )
+        table.index = [
+            f"{m} ({'higher' if HIGHER_IS_BETTER[m] else 'lower'} is better)" for m in table.index
+        ]
+        table.index.name = "metric"
+        lines += [_md(table), ""]
+    return lines
+
+
 def write_report(
     rows: pd.DataFrame,
     path: Path,
     title: str = "FreeMesh evaluation",
     pictures: dict[str, str] | None = None,
+    ablation: dict[str, dict] | None = None,
 ) -> str:
-    """Markdown with the Table 10, 12 and 9 analogues; returns the text and writes ``path``."""
+    """Markdown with the Table 10, 12 and 9 analogues (and the ablation's section, when
+    given); returns the text and writes ``path``."""
     ok = rows[rows["ok"]]
     out = [f"# {title}", ""]
     failed = rows[~rows["ok"]]
@@ -177,6 +227,8 @@ def write_report(
         ]
     if "fe_h1_error" in ok and ok["fe_h1_error"].notna().any():
         out += fe_section(ok)
+    if ablation:
+        out += ablation_section(ablation)
     if pictures:
         out += ["## Meshes", ""]
         out += [f"![{name}]({rel})" for name, rel in sorted(pictures.items())]

@@ -8,9 +8,12 @@ trained). The arrays are read back as float64. Meshing reads these files without
 A policy file is input like any other (``--model``), so :func:`read_policy_file` checks it
 whole before anything uses it: the archive's members and their sizes from the ``.npy`` headers
 before a byte is decompressed (a small file may inflate to gigabytes), every array real
-floating point and finite, the layers' shapes a chain from the state's 16 numbers to the head's
-outputs, ``std`` positive, the header's fields and ranges. The compiled forward pass then never
-reads past what was checked. Anything else is one :class:`~freemesh.errors.PolicyError` line.
+floating point, finite and within float32's range (the format's own numbers: a larger one
+written back becomes infinite, and the forward pass overflows to NaN outputs that the mesher
+would step past without a word), the layers' shapes a chain from the state's 16 numbers to the
+head's outputs, ``std`` positive, the header's fields and ranges. The compiled forward pass then
+never reads past what was checked. Anything else is one :class:`~freemesh.errors.PolicyError`
+line.
 """
 
 from __future__ import annotations
@@ -31,6 +34,8 @@ from freemesh.io.files import write_npz
 MAX_PARAMETERS = 10_000_000
 #: Most hidden layers.
 MAX_LAYERS = 64
+#: Largest magnitude of a number (the file's numbers are float32).
+FLOAT32_MAX = float(np.finfo(np.float32).max)
 #: Largest header, in bytes.
 MAX_HEADER_BYTES = 1_000_000
 
@@ -157,7 +162,7 @@ def _member_shapes(p: Path, bad: Callable[[str], PolicyError]) -> dict[str, tupl
 def _load_arrays(
     p: Path, shapes: dict[str, tuple[int, ...]], bad: Callable[[str], PolicyError]
 ) -> dict[str, np.ndarray]:
-    """Every array, the numbers as float64, each checked finite."""
+    """Every array, the numbers as float64, each checked finite and within float32's range."""
     out: dict[str, np.ndarray] = {}
     try:
         with np.load(p, allow_pickle=False) as z:
@@ -169,6 +174,10 @@ def _load_arrays(
     for name, a in out.items():
         if name != "header" and not np.isfinite(a).all():
             raise bad(f"array '{name}' has a non-finite value (NaN or infinity)")
+        if name != "header" and a.size and float(np.abs(a).max()) > FLOAT32_MAX:
+            raise bad(
+                f"array '{name}' has a value beyond float32's range ({float(np.abs(a).max()):.3g})"
+            )
     return out
 
 

@@ -23,8 +23,9 @@ nested figures below — and fits a 200-column terminal:
                        second) and ``round``, the evolution round evaluated
 =====================  ==============================================================
 
-Figures that repeat — one set per evolution round, one per Gmsh method — are nested
-(``evolve.score``, ``delquad.quality``): a table of them would grow with the rounds, while
+Figures that repeat — one set per evolution round, one per Gmsh method, one per non-learned
+policy of the ablation — are nested (``evolve.score``, ``delquad.quality``,
+``ablation.random.singularity``): a table of them would grow with the rounds, while
 ``dvc metrics show`` aligns the rounds' files in the same columns and ``dvc exp diff`` names
 each by its file.
 """
@@ -67,8 +68,16 @@ def evolve(record: Mapping[str, Any]) -> dict[str, dict[str, float]]:
     return {"evolve": out | {"score": float(record["score"])}}
 
 
-def evaluate(means: Mapping[str, float] | None, finished: int, round_number: int) -> dict:
-    """The chosen policy's means (``None`` when it finished no domain), count and speed."""
+def evaluate(
+    means: Mapping[str, float] | None,
+    finished: int,
+    round_number: int,
+    ablation: Mapping[str, Mapping[str, Any]] | None = None,
+) -> dict:
+    """The chosen policy's means (``None`` when it finished no domain), count and speed; with
+    ``ablation`` (:func:`freemesh.assess.evaluation.learning_gain` per non-learned policy),
+    nested under ``ablation``, each policy's learning gain in singularity and element quality
+    (positive: the learned policy did better) and the domains it finished."""
     out: dict[str, float] = {}
     if means is not None:
         out = {short: float(means[long]) for long, short in EVAL_NAMES.items()}
@@ -76,7 +85,15 @@ def evaluate(means: Mapping[str, float] | None, finished: int, round_number: int
     if means is not None:
         out["elem_per_s"] = float(means["elements_per_second"])
     out["round"] = int(round_number)
+    if ablation:
+        out["ablation"] = {name: _gain(a) for name, a in ablation.items()}
     return out
+
+
+def _gain(a: Mapping[str, Any]) -> dict[str, float]:
+    gain = a["gain"] or {}
+    out = {EVAL_NAMES[m]: float(gain[m]) for m in ("singularity", "element_quality") if m in gain}
+    return out | {"finished": int(a["finished"])}
 
 
 def baselines(summary: Mapping[str, Mapping[str, float]]) -> dict[str, dict[str, float]]:

@@ -4,6 +4,9 @@ The policy is the evolution round ``evaluate.select_round`` names (the one ``shi
 the best by validation score, or the last. Domains: ``evaluate.domains`` (the project's own)
 and, when ``evaluate.paper_domains`` is on and the shared benchmarks are present, the paper's
 D1-D10 (or ``evaluate.paper_subset``). The mesher's settings are the ``mesher`` section.
+The ablation (``evaluate.ablation``) meshes ``evaluate.domains`` again with each non-learned
+policy of :mod:`freemesh.extraction.baseline_policies`, the same settings, and reports the
+learning gain (positive: the learned policy did better).
 """
 
 from __future__ import annotations
@@ -13,7 +16,13 @@ from pathlib import Path
 
 import pandas as pd
 
-from freemesh.assess.evaluation import SEVEN, averages, evaluate_domains
+from freemesh.assess.evaluation import (
+    SEVEN,
+    ablation_rows,
+    averages,
+    evaluate_domains,
+    learning_gain,
+)
 from freemesh.assess.report import write_report
 from freemesh.extraction.policy import MLPPolicy
 from freemesh.io.files import write_csv, write_json
@@ -50,6 +59,7 @@ def main() -> None:
     chosen = choose_round(rounds, cfg.select_round)
     policy = MLPPolicy.load(chosen / "policy.npz")
     paths = [Path(p) for p in cfg.domains]
+    own = list(paths)  # the ablation's domains: the project's own, not D1-D10
     paper = shared_dir() / "benchmarks" / "paper_domains"
     if cfg.paper_domains and paper.is_dir():
         names = cfg.paper_subset or [f"D{i}" for i in range(1, 11)]
@@ -68,16 +78,28 @@ def main() -> None:
                 rel = f"pictures/{domain}_{method}.png"
                 plot_mesh(mesh, args.out / rel)
                 pictures[f"{domain} {method}"] = rel
-        write_report(rows, args.out / "report.md", f"FreeMesh evaluation ({chosen.name})", pictures)
+        ablation = {}
+        if cfg.ablation and own:  # (the D1-D3 sweeps have no domains of their own)
+            base = ablation_rows(own, policy, cfg.ablation, mesher, cfg.ablation_seed)
+            stems = {p.stem for p in own}
+            shipped = rows[(rows["method"] == "freemesh") & rows["domain"].isin(stems)]
+            for name in cfg.ablation:
+                mine = base[base["method"] == name] if len(base) else base
+                ablation[name] = learning_gain(shipped, mine)
+        title = f"FreeMesh evaluation ({chosen.name})"
+        write_report(rows, args.out / "report.md", title, pictures, ablation)
         avg = averages(rows)
         summary = {"policy_round": chosen.name}
         for method in avg.index:
             summary[method] = {k: float(avg.loc[method, k]) for k in SUMMARY_KEYS}
+        if ablation:
+            summary["ablation"] = ablation
         write_json(summary, args.out / "summary.json")
         fm = rows[(rows["method"] == "freemesh") & rows["ok"]]
         ours = avg.loc["freemesh"] if "freemesh" in avg.index else None
         number = next(m.get("round", 0) for path, m in rounds if path == chosen)
-        write_json(headline.evaluate(ours, len(fm), number), args.out / "metrics.json")
+        head = headline.evaluate(ours, len(fm), number, ablation)
+        write_json(head, args.out / "metrics.json")
         per_domain = [*SEVEN, "first_choice_rate", "attempt", "fe_l2_error", "fe_h1_error"]
         run.log_metrics(
             {
@@ -97,6 +119,12 @@ def main() -> None:
                 run.log_metrics(
                     {f"eval/{method}/mean/{m}": float(avg.loc[method, m]) for m in SEVEN}
                 )
+        for name, a in ablation.items():
+            figures = {f"eval/ablation/{name}/finished": float(a["finished"])}
+            for key, part in (("mean", "mean"), ("gain", "gain")):
+                for m, v in (a[part] or {}).items():
+                    figures[f"eval/ablation/{name}/{key}/{m}"] = v
+            run.log_metrics(figures)
         run.set_tag("policy_round", chosen.name)
         run.log_artifact(args.out / "report.md")
         for rel in pictures.values():
