@@ -124,5 +124,6 @@ def test_the_evaluations_ablation_rows_on_a_small_domain(tmp_path):
         assert f"### {name}:" in text
     head = headline.evaluate(None, 1, 1, ablation)
     assert set(head["ablation"]) == set(BASELINE_POLICIES)
-    assert set(head["ablation"]["random"]) == {"singularity", "quality", "finished"}
-    assert len(json.dumps(head, indent=2)) < 800
+    assert set(head["ablation"]["random"]) == {"singularity", "quality"}
+    assert head["ablation"]["random"]["quality"] == ablation["random"]["gain"]["element_quality"]
+    assert len(json.dumps(head, indent=2)) < 400

@@ -142,6 +142,14 @@ def test_every_stage_wrote_its_outputs(quick_run: Path):
     report = (data / "eval" / "report.md").read_text()
     for table in ("Table 10", "Table 12", "Table 9"):
         assert f"## {table} analogue" in report
+    # The ablation: the quick profile's one domain meshed by each non-learned policy too.
+    assert "## Ablation: the learned policy against non-learned ones" in report
+    assert "positive means learning helps" in report
+    for name in ("constant", "geometric", "random"):
+        assert f"### {name}:" in report and f"| {name} | gain |" in report, name
+        a = ev["ablation"][name]
+        assert a["domains"] == 1 and a["shipped_finished"] == 1
+        assert set(a["gain"] or SEVEN) == set(SEVEN)
     assert json.loads((data / "baselines" / "per_domain.json").read_text())
 
 
@@ -157,12 +165,14 @@ def test_each_stage_heads_its_metrics_with_a_few_figures(quick_run: Path):
         "samples": {"samples"},
         "fnn": {"accuracy"},
         "evolve/r1": {"evolve"},
-        "eval": {*HEADLINE_EVAL, "finished", "elem_per_s", "round"},
+        "eval": {*HEADLINE_EVAL, "finished", "elem_per_s", "round", "ablation"},
         "baselines": {"blossom", "delquad"},
     }
     for folder, keys in heads.items():
         text = (data / folder / "metrics.json").read_text()
-        assert len(text) < 400, folder  # a few figures: the quick run's are 22-290 bytes
+        # a few figures: the quick run's are 22-290 bytes, the evaluation's with the
+        # ablation's gains (two a policy, nested) about 600
+        assert len(text) < (800 if folder == "eval" else 400), folder
         head = json.loads(text)
         assert set(head) == keys, folder
         assert (data / folder / "summary.json").is_file(), folder  # the rest of the figures
@@ -172,6 +182,10 @@ def test_each_stage_heads_its_metrics_with_a_few_figures(quick_run: Path):
     head = json.loads((data / "eval" / "metrics.json").read_text())
     assert head["quality"] == summary["freemesh"]["element_quality"]
     assert head["round"] == 1 and head["finished"] == summary["freemesh"]["domains_meshed"]
+    for name, gains in head["ablation"].items():
+        gain = summary["ablation"][name]["gain"]
+        assert gains == ({"singularity": gain["singularity"], "quality": gain["element_quality"]}
+                         if gain else {}), name  # fmt: skip
 
 
 def test_exp_show_reads_every_metrics_file_of_the_experiment(quick_run: Path):
@@ -283,6 +297,9 @@ def test_mlflow_holds_the_runs_and_series(quick_run: Path):
         for m in SEVEN:  # on each evaluate run and on its pipeline run
             assert steps(f"eval/mean/{m}") == 4, m
         assert steps("eval/elements_per_second") == 4  # two experiments
+        for name in ("constant", "geometric", "random"):  # the ablation, on each evaluate run
+            assert steps(f"eval/ablation/{name}/finished") == 2, name
+            assert steps(f"eval/ablation/{name}/mean/element_quality") <= 2, name
         # every stage nested under its experiment's pipeline run, which holds all parameters
         parents = [
             p

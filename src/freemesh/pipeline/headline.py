@@ -77,7 +77,7 @@ def evaluate(
     """The chosen policy's means (``None`` when it finished no domain), count and speed; with
     ``ablation`` (:func:`freemesh.assess.evaluation.learning_gain` per non-learned policy),
     nested under ``ablation``, each policy's learning gain in singularity and element quality
-    (positive: the learned policy did better) and the domains it finished."""
+    (positive: the learned policy did better; the rest is in ``summary.json``)."""
     out: dict[str, float] = {}
     if means is not None:
         out = {short: float(means[long]) for long, short in EVAL_NAMES.items()}
@@ -91,9 +91,8 @@ def evaluate(
 
 
 def _gain(a: Mapping[str, Any]) -> dict[str, float]:
-    gain = a["gain"] or {}
-    out = {EVAL_NAMES[m]: float(gain[m]) for m in ("singularity", "element_quality") if m in gain}
-    return out | {"finished": int(a["finished"])}
+    gain = a["gain"] or {}  # none: no domain finished by both
+    return {EVAL_NAMES[m]: float(gain[m]) for m in ("singularity", "element_quality") if m in gain}
 
 
 def baselines(summary: Mapping[str, Mapping[str, float]]) -> dict[str, dict[str, float]]:
