@@ -218,7 +218,7 @@ def learning_gain(shipped: pd.DataFrame, baseline: pd.DataFrame) -> dict:
         out |= {
             "mean": mb,
             "shipped_mean": ms,
-            "gain": {m: sign[m] * (ms[m] - mb[m]) for m in SEVEN},
+            "gain": {m: sign[m] * (ms[m] - mb[m]) + 0.0 for m in SEVEN},  # + 0.0: no -0.0
         }
     return out
 
