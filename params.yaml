@@ -6,11 +6,20 @@ a2c:
   lr: 0.0001
   gamma: 0.99
   action_std: 1.0
+  learn_std: false
   action_limit: 1.5
   episodes: 1000
   max_steps: 200
+  patience: null
   rule_head: true
+  rules:
+  - 0
+  - 1
+  - 2
+  - 3
   auto_close: true
+  closure: every
+  completion_reward: 0.0
   tolerances:
     min_corner_deg: 2.0
     min_gap: 0.3

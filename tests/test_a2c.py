@@ -9,16 +9,28 @@ import numpy as np
 import pytest
 
 from freemesh.extraction.rules import Rule
-from freemesh.learn.a2c import A2CConfig, ActorCritic, load, log_prob, save, td_update, train
-from freemesh.learn.dense import SGD
+from freemesh.learn.a2c import (
+    A2CConfig,
+    ActorCritic,
+    _sample,
+    load,
+    log_prob,
+    save,
+    td_update,
+    train,
+)
+from freemesh.learn.dense import SGD, Adam
 
 PENTAGON = Path(__file__).resolve().parents[1] / "domains" / "pentagon.json"
 
 
-def constant_net(b_v: float, b_mu, rule_head: bool = False, b_rule=None) -> ActorCritic:
+def constant_net(
+    b_v: float, b_mu, rule_head: bool = False, b_rule=None, log_std=None
+) -> ActorCritic:
     """All weights and the hidden biases zero: the hidden layer outputs 0 for every state, so
-    ``V(s) = b_v``, ``mu(s) = b_mu`` (and the rule logits ``b_rule``) whatever ``s`` is."""
-    model = ActorCritic(hidden=8, rule_head=rule_head)
+    ``V(s) = b_v``, ``mu(s) = b_mu`` (and the rule logits ``b_rule``) whatever ``s`` is; with
+    ``log_std`` a learnt log sigma starting there."""
+    model = ActorCritic(hidden=8, rule_head=rule_head, learn_std=log_std is not None)
     for p in model.parameters():
         p[...] = 0.0
     state = model.state_dict()
@@ -26,6 +38,8 @@ def constant_net(b_v: float, b_mu, rule_head: bool = False, b_rule=None) -> Acto
     state["actor.bias"][...] = b_mu
     if rule_head:
         state["rule.bias"][...] = b_rule
+    if log_std is not None:
+        state["actor.log_std"][...] = log_std
     return model
 
 
@@ -120,8 +134,11 @@ def test_paper_defaults():
         1.0,
         1.5,
     )
-    # FreeMesh's two additions are on by default; the paper profile turns them off
-    assert cfg.rule_head and cfg.auto_close
+    # FreeMesh's two additions are on by default; the paper profile has the authors' versions
+    assert cfg.rule_head and cfg.auto_close and cfg.closure == "every"
+    # and the paper's fixed sigma, T as a step count, all four rules, no completion reward
+    assert not cfg.learn_std and cfg.patience is None and cfg.rules == (0, 1, 2, 3)
+    assert cfg.completion_reward == 0.0
 
 
 def _strip(records):
@@ -194,3 +211,112 @@ def test_save_and_load_round_trip(tmp_path):
     # the same network gives the same bytes (torch names its records after the file otherwise)
     save(model, tmp_path / "again.pt", A2CConfig(hidden=32, rule_head=True))
     assert (tmp_path / "again.pt").read_bytes() == (tmp_path / "new" / "a2c.pt").read_bytes()
+
+
+def test_log_sigma_gradient_by_hand():
+    # sigma = (1, 0.5): z = a - mu = (0.9, 0.75), z^2 / sigma^2 = (0.81, 2.25), so
+    # d log pi / d log sigma = z^2 / sigma^2 - 1 = (-0.19, 1.25) and d log pi / d mu =
+    # z / sigma^2 = (0.9, 3.0).
+    b_v, b_mu, gamma, lr, r = 0.3, [0.2, -0.4], 0.99, 0.1, 0.8
+    log_std = np.array([0.0, math.log(0.5)])
+    a_raw = np.array([1.1, 0.35])
+    model = constant_net(b_v, b_mu, log_std=log_std)
+    np.testing.assert_allclose(model.std(), [1.0, 0.5], rtol=1e-15)
+    logp, grad_mu, _, grad_log_std = log_prob(np.array(b_mu), None, a_raw, None, 1.0, log_std)
+    np.testing.assert_allclose(grad_log_std, [-0.19, 1.25], atol=1e-12)
+    np.testing.assert_allclose(grad_mu, [0.9, 3.0], atol=1e-12)
+    expected = -0.5 * (0.81 + 2.25) - math.log(0.5) - math.log(2 * math.pi)
+    assert logp == pytest.approx(expected, abs=1e-12)
+    # One SGD step on -td * log pi: log sigma += lr * td * (z^2 / sigma^2 - 1).
+    s, s_next = states()
+    out = td_update(
+        model, SGD(model.parameters(), lr=lr), s, a_raw, None, r, s_next, False, gamma, 1.0
+    )
+    td = r + gamma * b_v - b_v
+    assert out["td_error"] == pytest.approx(td, abs=1e-12)
+    np.testing.assert_allclose(model.log_std, log_std + lr * td * np.array([-0.19, 1.25]))
+    np.testing.assert_allclose(
+        model.state_dict()["actor.bias"], np.array(b_mu) + lr * td * np.array([0.9, 3.0])
+    )
+    # Rules 1 and 2 ignore the point: no gradient for sigma either.
+    assert not np.any(log_prob(np.zeros(2), np.zeros(4), a_raw, 1, 1.0, log_std)[3])
+
+
+def test_log_sigma_takes_the_same_adam_step():
+    # Adam's first step moves every parameter with a gradient by lr * sign(-gradient).
+    log_std = np.zeros(2)
+    model = constant_net(0.3, [0.2, -0.4], log_std=log_std)
+    optimizer = Adam(model.parameters(), lr=1e-3)
+    assert optimizer.params[-1] is model.log_std
+    a_raw = np.array([1.4, -0.45])  # z = (1.2, -0.05): z^2 - 1 = (0.44, -0.9975)
+    s, s_next = states()
+    out = td_update(model, optimizer, s, a_raw, None, 0.8, s_next, False, 0.99, 1.0)
+    assert out["td_error"] > 0
+    np.testing.assert_allclose(model.log_std, [1e-3, -1e-3], rtol=1e-4)
+
+
+def test_masked_rule_is_never_chosen():
+    # rule 3's logit dwarfs the others: without the mask it is (almost) always drawn
+    b_rule = [0.0, 0.0, 0.0, 50.0]
+    model = constant_net(0.0, [0.0, 0.0], rule_head=True, b_rule=b_rule)
+    s = np.zeros(16, np.float32)
+    rng = np.random.default_rng(0)
+    masked = A2CConfig(rules=(0, 1, 2))
+    drawn = {_sample(model, s, rng, masked)[1] for _ in range(300)}
+    assert drawn == {0, 1, 2}
+    assert {_sample(model, s, rng, A2CConfig())[1] for _ in range(50)} == {3}
+    # log pi over the allowed rules only (1/3 each), the masked logit gets no gradient
+    logp, _, grad_logits, _ = log_prob(
+        np.zeros(2), np.array(b_rule), np.zeros(2), 2, 1.0, None, (0, 1, 2)
+    )
+    assert logp == pytest.approx(-math.log(3.0), abs=1e-12)
+    np.testing.assert_allclose(grad_logits, [-1 / 3, -1 / 3, 2 / 3, 0.0], atol=1e-12)
+
+
+def test_config_checks_rules_and_patience():
+    assert A2CConfig(rules=(2, 0, 1)).rules == (0, 1, 2)
+    for bad in ((), (0, 0), (0, 4)):
+        with pytest.raises(ValueError):
+            A2CConfig(rules=bad)
+    with pytest.raises(ValueError):
+        A2CConfig(patience=0)
+
+
+PAPER_LIKE = A2CConfig(
+    episodes=6,
+    max_steps=150,
+    patience=20,
+    seed=2,
+    rule_head=True,
+    rules=(0, 1, 2),
+    learn_std=True,
+    closure="last",
+    completion_reward=10.0,
+)
+
+
+def test_paper_like_run_is_deterministic_and_ends_by_patience():
+    model, records = train(PENTAGON, PAPER_LIKE)
+    model2, again = train(PENTAGON, PAPER_LIKE)
+    assert _strip(again) == _strip(records)
+    for p, q in zip(model.parameters(), model2.parameters(), strict=True):
+        np.testing.assert_array_equal(p, q)
+    assert model.learn_std and not np.array_equal(model.log_std, np.zeros(2))  # it learnt
+    for r in records:
+        # sigma after the episode is in its record; an unfinished one ended by patience
+        assert r["sigma_x"] > 0 and r["sigma_y"] > 0
+        assert r["terminated"] or r["steps"] < PAPER_LIKE.max_steps
+    assert {r["sigma_x"] for r in records} != {1.0}
+
+
+def test_save_and_load_a_learnt_sigma(tmp_path):
+    model = constant_net(0.1, [0.0, 0.0], rule_head=True, b_rule=[0, 0, 0, 0], log_std=[0.2, -0.3])
+    save(model, tmp_path / "a2c.pt", PAPER_LIKE)
+    again = load(tmp_path / "a2c.pt")
+    assert again.learn_std
+    np.testing.assert_array_equal(again.log_std, model.log_std)
+    # a config without the later fields saves without them (files as before they existed)
+    from freemesh.learn.a2c import _saved_config
+
+    assert "learn_std" not in _saved_config(A2CConfig())
+    assert _saved_config(PAPER_LIKE)["learn_std"] is True

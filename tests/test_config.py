@@ -47,7 +47,11 @@ def test_conf_defaults_are_the_dataclass_defaults():
 def test_the_paper_profile_is_the_paper():
     params = validate(compose(["profile=paper"], CONF))
     a2c, mesher, evolve = params.a2c, params.mesher, params.evolve
-    assert not a2c.rule_head and not a2c.auto_close and a2c.tolerances.snap == 0.0
+    # the actor of Fig. 11 over rules 0-2, a learnt log sigma, the authors' T (100 failures in a
+    # row) and their closure of the last four-loop with +10 at completion (docs/paper.md)
+    assert a2c.rule_head and a2c.rules == (0, 1, 2) and a2c.learn_std and a2c.patience == 100
+    assert a2c.auto_close and a2c.closure == "last" and a2c.completion_reward == 10.0
+    assert a2c.tolerances.snap == 0.0
     assert params.extraction.rules == (0, 1, 2) and params.fnn.loss == "paper"
     assert (evolve.samples, evolve.warm_start, evolve.search) == ("previous", True, "first")
     assert params.evaluate.select_round == "last" and evolve.rounds == 4

@@ -189,3 +189,54 @@ def test_observation_is_clipped():
     env = MeshEnv(parse_domain({"name": "short", "outer": ring}))
     obs, _ = env.reset(seed=0)
     assert np.all(np.isfinite(obs)) and np.abs(obs).max() == OBS_CLIP
+
+
+def test_patience_ends_an_episode_after_invalid_steps_in_a_row(pentagon):
+    env = MeshEnv(pentagon, max_steps=1000, patience=3)
+    env.reset(seed=0)
+    bad = np.array([-1.0, -1.0], np.float32)  # behind the front: never a valid quad
+    good = np.array([1.0, 1.0], np.float32)
+    for action in (bad, bad, good, bad, bad):  # a valid step starts the count again
+        *_, terminated, truncated, info = env.step(action)
+        assert not terminated and not truncated
+    assert info["elements"] == 1 and env.failures == 2
+    *_, terminated, truncated, info = env.step(bad)
+    assert truncated and not terminated and env.steps == 6
+    env.reset(seed=0)
+    assert env.failures == 0
+    with pytest.raises(ValueError):
+        MeshEnv(pentagon, patience=0)
+
+
+def test_max_steps_is_a_hard_cap_with_patience(pentagon):
+    env = MeshEnv(pentagon, max_steps=4, patience=100)
+    env.reset(seed=0)
+    ends = [env.step(np.array([-1.0, -1.0], np.float32))[3] for _ in range(4)]
+    assert ends == [False, False, False, True]
+
+
+@pytest.mark.parametrize(("closure", "last_reward"), [("every", 1.0 + 10.0), ("last", 10.0)])
+def test_closure_of_the_last_four_loop_and_the_completion_reward(closure, last_reward):
+    # Unit squares from the left: the last cut leaves the four-vertex loop of the last square.
+    env = MeshEnv(rectangle(3, 2), max_steps=50, closure=closure, completion_reward=10.0)
+    env.reset(seed=0)
+    rewards, terminated = [], False
+    while not terminated:
+        _, r, terminated, truncated, info = env.step(np.array([1.0, 1.0], np.float32))
+        assert info["valid"] and not truncated
+        rewards.append(r)
+    # every cut a unit square (eq. 18: 1); the step that fills the domain earns +10, and the
+    # closing quad its own eq. 18 reward with "every", nothing with "last" (the authors' env)
+    assert rewards == pytest.approx([1.0] * (len(rewards) - 1) + [1.0 + last_reward])
+    assert len(env.element_qualities) == len(env.front.elements) == 6
+
+
+def test_last_closure_closes_a_four_loop_only_when_it_is_the_front_s_last():
+    env = MeshEnv(rectangle(1, 1), closure="last")
+    env.reset(seed=0)
+    only = env.front.loops[0]
+    env.front.loops.append(only)  # a stand-in second loop: the four-loop is not the last
+    assert env._close_last() == 0.0 and not env.front.elements
+    env.front.loops.pop()
+    assert env._close_last() == 0.0  # the closing quad earns nothing of its own
+    assert env.front.done and len(env.front.elements) == len(env.element_qualities) == 1

@@ -8,18 +8,29 @@ hidden: 128
 lr: 0.0001
 # reward discount rate
 gamma: 0.99
-# standard deviation of both normal distributions (fixed)
+# standard deviation of both normal distributions (the start)
 action_std: 1.0
+# Learn a log standard deviation per coordinate (state-independent, from log(action_std)),
+# as the authors' stable-baselines A2C does; off: fixed at action_std, as the paper says.
+learn_std: false
 # sampled coordinates are clipped to [-limit, limit]
 action_limit: 1.5
 # M of Algorithm 1
 episodes: 1000
-# T of Algorithm 1: steps (valid or not) per episode
+# T of Algorithm 1: steps (valid or not) per episode (patience: a cap)
 max_steps: 200
+# Invalid steps in a row that end an episode (the authors' env: 100); None: max_steps only.
+patience: null
 # Also learn the rule type (4 logits); the paper's agent places a point only (rule 0).
 rule_head: true
+# The rules the rule head may choose (the others get probability 0); the paper's: 0-2.
+rules: [0, 1, 2, 3]
 # Close four-vertex loops automatically (freemesh.learn.env); not in the paper.
 auto_close: true
+# Which: every valid four-loop, eq. 18 rewarded; last: the front's last, unrewarded (authors').
+closure: every
+# Added to the reward of the step that fills the domain (the authors' env: 10).
+completion_reward: 0.0
 # Validity thresholds of the environment's elements (snap 0: no snapping, as the paper).
 tolerances:
   min_corner_deg: 2.0

@@ -1,13 +1,24 @@
 # @package _global_
-# The paper's FreeMesh-S as the paper describes it (README, "The paper profile"): its MDP
-# (point-only A2C, reward eq. 18 alone: no automatic closure, no snapping), samples for rules
-# 0-2, eq. 21 over types 0-2, self-evolution that trains the same network on its own last
-# meshing, four rounds, the last one evaluated; the mesher is the policy with a plain fallback
-# and Laplacian smoothing, no ladder and no clean-up.
+# The paper's FreeMesh-S as the paper describes it (README, "The paper profile"), following the
+# authors' public code where the two differ (docs/paper.md): its MDP (an A2C actor over rules
+# 0-2 of Fig. 2, Fig. 11, with a learnt log sigma starting at 0 as the authors' stable-baselines
+# A2C; an episode ends after 100 invalid steps in a row, the authors' T; the last four-vertex
+# loop is closed by itself and the domain's completion earns +10, as in the authors'
+# environment; reward eq. 18 otherwise, no snapping), samples for rules 0-2, eq. 21 over types
+# 0-2, self-evolution that trains the same network on its own last meshing, four rounds, the
+# last one evaluated; the mesher is the policy with a plain fallback and Laplacian smoothing,
+# no ladder and no clean-up.
 profile: paper
 a2c:
-  rule_head: false
-  auto_close: false
+  rule_head: true
+  rules: [0, 1, 2]
+  learn_std: true
+  patience: 100
+  # a hard cap only: an episode ends by patience (or a full domain) long before it
+  max_steps: 1000
+  auto_close: true
+  closure: last
+  completion_reward: 10.0
   tolerances: {snap: 0.0}
 extraction:
   rules: [0, 1, 2]

@@ -2,9 +2,11 @@
 
 The network (Fig. 11): the 16 numbers of ``S_t`` -> one shared hidden layer (128, ReLU) ->
 an actor head giving the two means of the normal distributions of the new point's local
-``x, y`` (variance fixed to 1) and a critic head giving ``V(S_t)``. With ``rule_head`` a third
-head gives four logits for the rule type (:class:`freemesh.extraction.rules.Rule`), the
-extension the paper leaves to "the next version".
+``x, y`` (variance fixed to 1, as the paper says, or with ``learn_std`` a learnt log standard
+deviation per coordinate, state-independent and starting at ``log(action_std)``, as the
+authors' stable-baselines A2C has it) and a critic head giving ``V(S_t)``. With ``rule_head`` a
+third head gives four logits for the rule type (:class:`freemesh.extraction.rules.Rule`);
+``rules`` masks some of them out (probability 0: the paper's actor simulates rules 0-2).
 
 Every environment step does one TD(0) update (Algorithm 1, lines 8-10):
 
@@ -16,11 +18,13 @@ Every environment step does one TD(0) update (Algorithm 1, lines 8-10):
   (the environment gets it clipped to ``[-1.5, 1.5]``, Experiment 1) plus, with the rule head,
   the categorical log-probability of the rule. The point's term is left out when the sampled
   rule ignores the point (rules 1 and 2): it does not change the expected gradient (the point
-  had no effect) and only adds noise. One optimiser step on the sum (``alpha == beta``, the
-  paper's single learning rate).
+  had no effect) and only adds noise. With ``learn_std``, ``d log pi / d log sigma_i =
+  (a_i - mu_i)^2 / sigma_i^2 - 1``, and the log sigmas are one more array of the same
+  optimiser. One optimiser step on the sum (``alpha == beta``, the paper's single learning
+  rate).
 
-A truncated episode (``max_steps``) bootstraps from its last state; only a full domain counts as
-``done``.
+A truncated episode (``max_steps``, or ``patience`` invalid steps in a row) bootstraps from its
+last state; only a full domain counts as ``done``.
 
 The gradients are written out (:func:`td_update`) and computed in float64 by
 :mod:`freemesh.learn.dense`, whose sums have one fixed order: the same seed gives the same
@@ -71,19 +75,43 @@ class A2CConfig:
     hidden: int = 128  #: nodes of the shared hidden layer
     lr: float = 1e-4  #: learning rate, actor and critic alike (alpha = beta)
     gamma: float = 0.99  #: reward discount rate
-    action_std: float = 1.0  #: standard deviation of both normal distributions (fixed)
+    action_std: float = 1.0  #: standard deviation of both normal distributions (the start)
+    #: Learn a log standard deviation per coordinate (state-independent, from log(action_std)),
+    #: as the authors' stable-baselines A2C does; off: fixed at action_std, as the paper says.
+    learn_std: bool = False
     action_limit: float = 1.5  #: sampled coordinates are clipped to [-limit, limit]
     episodes: int = 1000  #: M of Algorithm 1
-    max_steps: int = 200  #: T of Algorithm 1: steps (valid or not) per episode
+    max_steps: int = 200  #: T of Algorithm 1: steps (valid or not) per episode (patience: a cap)
+    #: Invalid steps in a row that end an episode (the authors' env: 100); None: max_steps only.
+    patience: int | None = None
     #: Also learn the rule type (4 logits); the paper's agent places a point only (rule 0).
     rule_head: bool = True
+    #: The rules the rule head may choose (the others get probability 0); the paper's: 0-2.
+    rules: tuple[int, ...] = (0, 1, 2, 3)
     #: Close four-vertex loops automatically (freemesh.learn.env); not in the paper.
     auto_close: bool = True
+    #: Which: every valid four-loop, eq. 18 rewarded; last: the front's last, unrewarded (authors').
+    closure: Literal["every", "last"] = "every"
+    #: Added to the reward of the step that fills the domain (the authors' env: 10).
+    completion_reward: float = 0.0
     #: Validity thresholds of the environment's elements (snap 0: no snapping, as the paper).
     tolerances: Tolerances = field(default_factory=Tolerances)
     seed: int = 0  #: network initialisation, action sampling and episode seeds
     optimizer: Literal["adam", "sgd"] = "adam"  #: the paper does not say which it used
     keep_meshes: bool = True  #: keep every episode's nodes/quads/qualities in its record
+
+    def __post_init__(self) -> None:
+        rules = tuple(int(r) for r in self.rules)
+        if not rules or len(set(rules)) != len(rules) or not set(rules) <= {int(r) for r in Rule}:
+            raise ValueError(f"rules must be distinct rules among 0-3, not {list(self.rules)}")
+        object.__setattr__(self, "rules", tuple(sorted(rules)))
+        if self.patience is not None and self.patience < 1:
+            raise ValueError("patience must be at least 1 (or null)")
+
+
+#: Fields added after the first policy files: written into a saved config only when they differ
+#: from their defaults, so that a network trained without them gives the same file as before.
+_LATER_FIELDS = {"learn_std", "patience", "rules", "closure", "completion_reward"}
 
 
 #: Columns of the network's last layer: the actor's two means, the critic's V, the rule logits.
@@ -99,20 +127,39 @@ class ActorCritic:
     the numbers are the same. float64 numpy through :mod:`freemesh.learn.dense`, not torch, so
     that every CPU computes the same floats (that module says why). ``seed`` draws the initial
     weights (as ``torch.nn.Linear`` would) from a stream of their own.
+
+    With ``learn_std`` the actor also has :attr:`log_std`, one log standard deviation per
+    coordinate, independent of the state (stable-baselines' ``log_std``), ``log_std_init`` at
+    first; the optimiser updates it after the layers' arrays.
     """
 
     def __init__(
-        self, hidden: int = 128, rule_head: bool = False, n_inputs: int = 16, seed: int = 0
+        self,
+        hidden: int = 128,
+        rule_head: bool = False,
+        n_inputs: int = 16,
+        seed: int = 0,
+        learn_std: bool = False,
+        log_std_init: float = 0.0,
     ) -> None:
         self.hidden, self.rule_head, self.n_inputs = hidden, rule_head, n_inputs
+        self.learn_std = bool(learn_std)
         n_out = LOGITS.stop if rule_head else VALUE + 1
         # spawn_key: apart from the actions' stream (seed) and the episodes' ([seed, episode]).
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(1,)))
         self.layers = dense.init_layers(rng, [n_inputs, hidden, n_out], np.float64)
+        self.log_std = np.full(2, float(log_std_init)) if self.learn_std else None
 
     def parameters(self) -> list[np.ndarray]:
-        """The arrays the optimiser updates in place."""
-        return dense.flat(self.layers)
+        """The arrays the optimiser updates in place (the log sigmas last)."""
+        return dense.flat(self.layers) + ([self.log_std] if self.learn_std else [])
+
+    def std(self) -> np.ndarray | None:
+        """``sigma = exp(log_std)`` per coordinate (:func:`freemesh.learn.dense.exp`), or None
+        for a fixed standard deviation."""
+        if self.log_std is None:
+            return None
+        return np.array([dense.exp(float(x)) for x in self.log_std])
 
     def __call__(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """``(mu (..., 2), V (...,), rule logits (..., 4) or None)`` for states ``(..., 16)``."""
@@ -131,6 +178,8 @@ class ActorCritic:
         out = {"shared.weight": w_shared.T, "shared.bias": b_shared}
         for name, cols in heads.items():
             out |= {f"{name}.weight": w_out[:, cols].T, f"{name}.bias": b_out[cols]}
+        if self.learn_std:
+            out["actor.log_std"] = self.log_std
         return out
 
     def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
@@ -141,7 +190,8 @@ class ActorCritic:
             view[...] = np.asarray(state[name], dtype=np.float64)
 
     def arch(self) -> dict:
-        return {"hidden": self.hidden, "rule_head": self.rule_head, "n_inputs": self.n_inputs}
+        out = {"hidden": self.hidden, "rule_head": self.rule_head, "n_inputs": self.n_inputs}
+        return out | ({"learn_std": True} if self.learn_std else {})
 
 
 def log_prob(
@@ -150,29 +200,48 @@ def log_prob(
     a_raw: np.ndarray,
     rule: int | None,
     action_std: float,
-) -> tuple[float, np.ndarray, np.ndarray | None]:
-    """``log pi(A_t | S_t)``, Normal(mu, std) density of the point plus the rule's log-prob, and
-    its gradients with respect to ``mu`` and the logits (None without the rule head).
+    log_std: np.ndarray | None = None,
+    rules: tuple[int, ...] | None = None,
+) -> tuple[float, np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """``log pi(A_t | S_t)``, Normal(mu, sigma) density of the point plus the rule's log-prob,
+    and its gradients with respect to ``mu``, the logits (None without the rule head) and
+    ``log_std`` (None when sigma is fixed).
 
-    The point's density is left out when ``rule`` ignores the point (rules 1 and 2).
+    sigma is ``action_std`` for both coordinates, or ``exp(log_std)`` per coordinate when
+    ``log_std`` is given: then ``d log pi / d log sigma_i = z_i^2 / sigma_i^2 - 1``, ``z = a -
+    mu``. ``rules`` (all four if None) are the rules the head may choose: the softmax is over
+    their logits only, the others get probability 0 and gradient 0. The point's density is left
+    out when ``rule`` ignores the point (rules 1 and 2).
     """
     uses_point = rule is None or Rule(rule) not in (Rule.CLOSE_RIGHT, Rule.CLOSE_LEFT)
     total = 0.0
     grad_mu = np.zeros(2)
-    if uses_point:
+    grad_log_std = None if log_std is None else np.zeros(2)
+    if uses_point and log_std is None:
         z = np.asarray(a_raw, dtype=np.float64) - mu
         norm = 2.0 * (dense.log(action_std) + _LOG_SQRT_2PI)
         total = float(z[0] * z[0] + z[1] * z[1]) * (-0.5 / action_std**2) - norm
         grad_mu = z / action_std**2  # d log N(a; mu, std) / d mu
+    elif uses_point:
+        z = np.asarray(a_raw, dtype=np.float64) - mu
+        var = np.array([dense.exp(2.0 * float(x)) for x in log_std])  # sigma^2
+        q = z * z / var
+        total = float((-0.5 * q[0] - log_std[0]) + (-0.5 * q[1] - log_std[1]))
+        total -= 2.0 * _LOG_SQRT_2PI
+        grad_mu = z / var
+        grad_log_std = q - 1.0  # d/d log sigma of (-z^2 / (2 sigma^2) - log sigma)
     grad_logits = None
     if logits is not None:
         grad_logits = np.zeros(len(logits))
         if rule is not None:
-            logp, p = dense.log_softmax(logits.reshape(1, -1))
-            total += float(logp[0, int(rule)])
-            grad_logits = -p[0]  # d log softmax(z)[k] / dz = onehot(k) - softmax(z)
+            allowed = list(range(len(logits)) if rules is None else rules)
+            logp, p = dense.log_softmax(logits[allowed].reshape(1, -1))
+            k = allowed.index(int(rule))
+            total += float(logp[0, k])
+            # d log softmax(z)[k] / dz = onehot(k) - softmax(z), over the allowed logits
+            grad_logits[allowed] = -p[0]
             grad_logits[int(rule)] += 1.0
-    return total, grad_mu, grad_logits
+    return total, grad_mu, grad_logits, grad_log_std
 
 
 def td_update(
@@ -186,12 +255,15 @@ def td_update(
     done: bool,
     gamma: float,
     action_std: float,
+    rules: tuple[int, ...] | None = None,
 ) -> dict[str, float]:
     """One TD(0) actor-critic update on one transition (eq. 10-12, Algorithm 1 lines 8-10).
 
     ``s``, ``s_next`` are 16-vectors, ``a_raw`` the unclipped sampled point, ``rule`` the sampled
-    rule (None without the rule head), ``done`` whether ``s_next`` is terminal (domain full).
-    Returns ``td_error``, ``critic_loss``, ``actor_loss``, ``value`` (V(S_t)) and ``log_prob``.
+    rule (None without the rule head), ``done`` whether ``s_next`` is terminal (domain full),
+    ``rules`` the rules the head may choose (:func:`log_prob`). With the model's ``learn_std``
+    its log sigmas take the step too. Returns ``td_error``, ``critic_loss``, ``actor_loss``,
+    ``value`` (V(S_t)) and ``log_prob``.
     """
     states = np.stack([np.asarray(s, np.float64), np.asarray(s_next, np.float64)])
     acts = dense.forward(model.layers, states)
@@ -200,7 +272,9 @@ def td_update(
     td_error = float(r + (gamma * (1.0 - float(done))) * out[1, VALUE] - out[0, VALUE])
     advantage = td_error  # a constant in the actor's loss
     logits = out[0, LOGITS] if model.rule_head else None
-    logp, grad_mu, grad_logits = log_prob(out[0, MU], logits, a_raw, rule, action_std)
+    logp, grad_mu, grad_logits, grad_log_std = log_prob(
+        out[0, MU], logits, a_raw, rule, action_std, model.log_std, rules
+    )
     # The loss 0.5 td_error^2 - advantage * log pi at the outputs for S_t. Critic: its gradient
     # is -td_error * grad V(S_t), so a descent step is w += beta * td_error * grad V (eq. 11);
     # actor: -advantage * grad log pi, theta += alpha * td_error * grad log pi (eq. 10).
@@ -209,8 +283,10 @@ def td_update(
     g_out[0, MU] = -advantage * grad_mu
     if grad_logits is not None:
         g_out[0, LOGITS] = -advantage * grad_logits
-    grads = dense.backward(model.layers, [a[:1] for a in acts], g_out)
-    optimizer.step(dense.flat(grads))
+    grads = dense.flat(dense.backward(model.layers, [a[:1] for a in acts], g_out))
+    if model.learn_std:
+        grads.append(-advantage * grad_log_std)
+    optimizer.step(grads)
     return {
         "td_error": td_error,
         "critic_loss": 0.5 * td_error * td_error,
@@ -242,7 +318,13 @@ def train(
     cfg = config or A2CConfig()
     if isinstance(domains, str | Path):
         domains = load_domain(domains)
-    model = ActorCritic(cfg.hidden, cfg.rule_head, seed=cfg.seed)
+    model = ActorCritic(
+        cfg.hidden,
+        cfg.rule_head,
+        seed=cfg.seed,
+        learn_std=cfg.learn_std,
+        log_std_init=dense.log(cfg.action_std) if cfg.learn_std else 0.0,
+    )
     if cfg.optimizer == "adam":
         optimizer: dense.Adam | dense.SGD = dense.Adam(model.parameters(), lr=cfg.lr)
     elif cfg.optimizer == "sgd":
@@ -251,7 +333,15 @@ def train(
         raise ValueError(f"unknown optimizer {cfg.optimizer!r} (use 'adam' or 'sgd')")
     rng = np.random.default_rng(cfg.seed)
     env = MeshEnv(
-        domains, cfg.max_steps, cfg.rule_head, cfg.action_limit, cfg.tolerances, cfg.auto_close
+        domains,
+        cfg.max_steps,
+        cfg.rule_head,
+        cfg.action_limit,
+        cfg.tolerances,
+        cfg.auto_close,
+        cfg.patience,
+        cfg.closure,
+        cfg.completion_reward,
     )
     records = []
     # A step's arithmetic takes microseconds: a second thread would only be waited for.
@@ -274,7 +364,17 @@ def _run_episode(env: MeshEnv, model, optimizer, rng, cfg: A2CConfig, episode: i
         action = {"rule": rule, "point": point} if cfg.rule_head else point
         s_next, r, terminated, truncated, step_info = env.step(action)
         out = td_update(
-            model, optimizer, s, a_raw, rule, r, s_next, terminated, cfg.gamma, cfg.action_std
+            model,
+            optimizer,
+            s,
+            a_raw,
+            rule,
+            r,
+            s_next,
+            terminated,
+            cfg.gamma,
+            cfg.action_std,
+            cfg.rules,
         )
         ret += r
         steps += 1
@@ -293,6 +393,8 @@ def _run_episode(env: MeshEnv, model, optimizer, rng, cfg: A2CConfig, episode: i
         "domain": info["domain"],
         "mean_abs_td_error": abs_td / max(steps, 1),
     }
+    if cfg.learn_std:  # sigma after the episode (a record key only then: old files unchanged)
+        record |= dict(zip(("sigma_x", "sigma_y"), model.std().tolist(), strict=True))
     if cfg.keep_meshes:
         record |= {"nodes": nodes, "quads": quads, "qualities": qualities}
     return record
@@ -301,12 +403,15 @@ def _run_episode(env: MeshEnv, model, optimizer, rng, cfg: A2CConfig, episode: i
 def _sample(model: ActorCritic, s: np.ndarray, rng: np.random.Generator, cfg: A2CConfig):
     """``A_t ~ pi(. | S_t)``: the unclipped point and the rule (None without the rule head)."""
     mu, _, logits = model(s)
-    a_raw = (mu + cfg.action_std * rng.standard_normal(2)).astype(np.float32)
+    std = cfg.action_std if model.log_std is None else model.std()
+    a_raw = (mu + std * rng.standard_normal(2)).astype(np.float32)
     rule = None
     if logits is not None:
-        _, p = dense.log_softmax(logits.reshape(1, -1))
+        allowed = list(cfg.rules)  # the masked rules' probability is 0
+        _, p = dense.log_softmax(logits[allowed].reshape(1, -1))
         p = p[0]
-        rule = int(min(np.searchsorted(np.cumsum(p), rng.random() * p.sum()), len(p) - 1))
+        k = int(min(np.searchsorted(np.cumsum(p), rng.random() * p.sum()), len(p) - 1))
+        rule = allowed[k]
     return a_raw, rule
 
 
@@ -316,7 +421,7 @@ def _sample(model: ActorCritic, s: np.ndarray, rng: np.random.Generator, cfg: A2
 def save(model: ActorCritic, path: str | Path, config: A2CConfig | None = None) -> None:
     """The network's state dict (torch tensors, :meth:`ActorCritic.state_dict`'s names and
     layouts) and, as JSON, its architecture (and the training config); written atomically."""
-    meta = {"arch": model.arch(), "config": asdict(config) if config is not None else None}
+    meta = {"arch": model.arch(), "config": _saved_config(config)}
     state = {k: torch.from_numpy(np.ascontiguousarray(v)) for k, v in model.state_dict().items()}
     buffer = io.BytesIO()
     # torch names the records inside the file after the file it writes to: through a buffer
@@ -325,6 +430,18 @@ def save(model: ActorCritic, path: str | Path, config: A2CConfig | None = None) 
     torch.save({"state_dict": state, "meta": json.dumps(meta)}, buffer)
     data = buffer.getvalue()
     atomic_write(path, lambda tmp: tmp.write_bytes(data))
+
+
+def _saved_config(config: A2CConfig | None) -> dict | None:
+    """The config as saved: the :data:`_LATER_FIELDS` only where they are not the default."""
+    if config is None:
+        return None
+    default = A2CConfig()
+    return {
+        k: v
+        for k, v in asdict(config).items()
+        if k not in _LATER_FIELDS or getattr(config, k) != getattr(default, k)
+    }
 
 
 def load(path: str | Path) -> ActorCritic:

@@ -37,12 +37,19 @@ parallelogram on ``P_0 P_r1``. ``tolerances`` are the validity thresholds of
 action places a new point, never an existing vertex).
 
 Episodes end with ``terminated`` when the front is empty and with ``truncated`` when the step
-count (valid and invalid steps alike) reaches ``max_steps`` without the domain being full.
+count (valid and invalid steps alike) reaches ``max_steps`` without the domain being full, or,
+with ``patience``, after ``patience`` invalid steps in a row (the authors' environment ends an
+episode after 100 consecutive failures; ``max_steps`` is then a hard cap).
+
+``closure`` chooses the automatic closure: ``"every"`` (above: every valid four-loop, its quad
+rewarded by eq. 18) or ``"last"``, the authors' environment: only the front's last loop, when it
+has four vertices, is closed by its quad, which earns no reward of its own. ``completion_reward``
+(the authors' +10) is added to the reward of the step that leaves the domain full.
 """
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Literal
 
 import gymnasium as gym
 import numpy as np
@@ -72,6 +79,9 @@ class MeshEnv(gym.Env):
         action_limit: float = 1.5,
         tolerances: Tolerances = rules.DEFAULT_TOLERANCES,
         auto_close: bool = True,
+        patience: int | None = None,
+        closure: Literal["every", "last"] = "every",
+        completion_reward: float = 0.0,
     ) -> None:
         super().__init__()
         self.domains: list[Domain] = [domains] if isinstance(domains, Domain) else list(domains)
@@ -84,6 +94,13 @@ class MeshEnv(gym.Env):
         self.action_limit = float(action_limit)
         self.tolerances = tolerances
         self.auto_close = bool(auto_close)
+        if patience is not None and patience < 1:
+            raise ValueError("patience must be at least 1 (or None)")
+        if closure not in ("every", "last"):
+            raise ValueError(f"closure must be 'every' or 'last', not {closure!r}")
+        self.patience = None if patience is None else int(patience)
+        self.closure = closure
+        self.completion_reward = float(completion_reward)
         self.observation_space = spaces.Box(-np.inf, np.inf, (16,), np.float32)
         point = spaces.Box(-self.action_limit, self.action_limit, (2,), np.float32)
         if self.rule_head:
@@ -94,6 +111,7 @@ class MeshEnv(gym.Env):
         self.front: Front = Front.from_domain(self.domain)
         self.element_qualities: list[float] = []
         self.steps = 0
+        self.failures = 0  #: invalid steps in a row
         self._obs, self._frame = self._observe()
 
     # ------------------------------------------------------------------ gymnasium API
@@ -109,6 +127,7 @@ class MeshEnv(gym.Env):
         self.front = Front.from_domain(self.domain)
         self.element_qualities = []
         self.steps = 0
+        self.failures = 0  #: invalid steps in a row
         self._obs, self._frame = self._observe()
         return self._obs.copy(), {"domain": self.domain.name, "elements": 0}
 
@@ -128,12 +147,17 @@ class MeshEnv(gym.Env):
             rules.apply(self.front, cand)
             self.element_qualities.append(eta_e)
             if self.auto_close:
-                r += self._close_four_loops()
+                r += self._close_four_loops() if self.closure == "every" else self._close_last()
+            if self.front.done and self.completion_reward:
+                r += self.completion_reward
             self._obs, self._frame = self._observe()
+            self.failures = 0
         else:
             r = INVALID_REWARD
+            self.failures += 1
         terminated = self.front.done
-        truncated = (not terminated) and self.steps >= self.max_steps
+        stalled = self.patience is not None and self.failures >= self.patience
+        truncated = (not terminated) and (self.steps >= self.max_steps or stalled)
         info = {
             "eta_e": float(eta_e),
             "eta_b": float(eta_b),
@@ -170,6 +194,17 @@ class MeshEnv(gym.Env):
             return np.zeros(16, dtype=np.float32), None
         s, frame = state.observe(self.front, self.front.reference_vertex())
         return np.clip(s, -OBS_CLIP, OBS_CLIP).astype(np.float32), frame
+
+    def _close_last(self) -> float:
+        """Close the front's last loop if it has four vertices and is a valid quad (the
+        authors' environment); the quad earns no reward of its own: 0."""
+        if len(self.front.loops) == 1 and len(self.front.loops[0]) == 4:
+            cand = four_loop_closure(self.front, 0, self.tolerances)
+            if cand is not None:
+                eta_e, _ = rules.evaluate(self.front, cand)
+                rules.apply(self.front, cand)
+                self.element_qualities.append(eta_e)
+        return 0.0
 
     def _close_four_loops(self) -> float:
         """Close every loop of four vertices that is a valid quad; the summed reward."""
