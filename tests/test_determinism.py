@@ -1,16 +1,17 @@
 """The learning stages give the same bytes on every x86-64 CPU and with any thread count.
 
-A tiny A2C run (the pipeline's settings: rule head, automatic closure) and a tiny FNN training
-run in fresh processes that vary what could change a float: the machine code numba compiles
-(``NUMBA_CPU_NAME=generic``, plain SSE2, with glibc's libm told that the CPU has neither AVX2
-nor FMA, against this CPU's own code: AVX2 and FMA here), torch's CPU kernels
+A tiny A2C run (the pipeline's settings: rule head, automatic closure), one with the paper
+profile's (a learnt log sigma, rules 0-2, patience, the last four-loop closed) and a tiny FNN
+training run in fresh processes that vary what could change a float: the machine code numba
+compiles (``NUMBA_CPU_NAME=generic``, plain SSE2, with glibc's libm told that the CPU has
+neither AVX2 nor FMA, against this CPU's own code: AVX2 and FMA here), torch's CPU kernels
 (``ATEN_CPU_CAPABILITY`` default, avx2, and avx512 where the CPU has it) and the thread count
-(1 or 2, numba's and torch's). Their files (``episodes.npz``, ``model.pt``, ``policy.npz``)
-must be equal byte for byte. These settings are read once, when numba compiles and when torch
-loads, hence the subprocesses; each numba target compiles into a cache folder of its own in the
-test's temporary folder (neither the user's cache nor another target's code is read). With
-torch doing the arithmetic (before :mod:`freemesh.learn.dense`) the capability alone changed
-every episode's return from the first one, and the element counts from episode 23 on.
+(1 or 2, numba's and torch's). Their files (:data:`OUTPUTS`) must be equal byte for byte.
+These settings are read once, when numba compiles and when torch loads, hence the
+subprocesses; each numba target compiles into a cache folder of its own in the test's
+temporary folder (neither the user's cache nor another target's code is read). With torch
+doing the arithmetic (before :mod:`freemesh.learn.dense`) the capability alone changed every
+episode's return from the first one, and the element counts from episode 23 on.
 """
 
 from __future__ import annotations
@@ -49,6 +50,14 @@ cfg = a2c.A2CConfig(episodes=4, max_steps=60)
 model, records = a2c.train(sys.argv[4], cfg)
 a2c.save(model, out / "model.pt", cfg)
 write_meshes(records, out / "episodes.npz")
+# the paper profile's A2C: a learnt log sigma, rules 0-2, patience, the last four-loop closed
+paper = a2c.A2CConfig(
+    episodes=3, max_steps=80, patience=30, rules=(0, 1, 2), learn_std=True, closure="last",
+    completion_reward=10.0,
+)
+model, records = a2c.train(sys.argv[4], paper)
+a2c.save(model, out / "model_paper.pt", paper)
+write_meshes(records, out / "episodes_paper.npz")
 samples = extract_samples(*grid_mesh(4, 4), ExtractionConfig(min_elements=5, second_ring_draws=1))
 fnn = FNNConfig(hidden=(16, 8), max_epochs=4, batch_size=64, threads=threads)
 train_fnn(samples, fnn)[0].save(out / "policy.npz")
@@ -57,7 +66,7 @@ features = "" if numba.config.CPU_NAME else llvm.get_host_cpu_features().flatten
 print(torch.backends.cpu.get_cpu_capability(), target, numba.get_num_threads(), features)
 """
 
-OUTPUTS = ("episodes.npz", "model.pt", "policy.npz")
+OUTPUTS = ("episodes.npz", "model.pt", "episodes_paper.npz", "model_paper.pt", "policy.npz")
 
 
 def _cpu_flags() -> set[str]:

@@ -68,7 +68,9 @@ _LOG_SQRT_2PI = 0.9189385332046727
 @dataclass(frozen=True)
 class A2CConfig:
     """Training settings; the paper's (Experiment 1) where it gives them, except the rule head
-    and the automatic closure, which the ``paper`` profile turns off."""
+    over four rules and the automatic closure of every four-loop (FreeMesh's); the ``paper``
+    profile has the authors' code's versions instead (rules 0-2, the last loop, +10) and its
+    learnt sigma and no-progress T (docs/paper.md)."""
 
     #: Domains an episode is drawn from (the paper's training plate, Fig. 23a).
     domains: tuple[str, ...] = TRAINING_DOMAINS

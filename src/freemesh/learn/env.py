@@ -15,8 +15,8 @@ One step:
    :func:`freemesh.extraction.rules.evaluate`) and is cut off the front;
 4. **automatic closure** (``auto_close``, on by default; not in the paper): after a valid cut,
    every loop of exactly four vertices that forms a valid quad is closed by that quad
-   (:func:`freemesh.extraction.closures.four_loop_closure`). A point-only agent (the paper's
-   type-0 rule) cannot close a four-vertex loop by itself — rule 0 on a four-loop leaves a
+   (:func:`freemesh.extraction.closures.four_loop_closure`). A point-only agent (rule 0
+   alone) cannot close a four-vertex loop by itself — rule 0 on a four-loop leaves a
    four-loop — so without this no episode could finish. The closing quad's reward (eq. 18;
    ``eta_b = 1`` since it leaves no boundary) is added to the step's reward, and its ``eta_e``
    is appended to :attr:`MeshEnv.element_qualities`. With ``auto_close=False`` the reward is
