@@ -21,11 +21,11 @@ episodes: 1000
 max_steps: 200
 # Invalid steps in a row that end an episode (the authors' env: 100); None: max_steps only.
 patience: null
-# Also learn the rule type (4 logits); the paper's agent places a point only (rule 0).
+# Also learn the rule type (4 logits); without it the agent places a point only (rule 0).
 rule_head: true
-# The rules the rule head may choose (the others get probability 0); the paper's: 0-2.
+# The rules the rule head may choose (the others get probability 0); Fig. 11's: 0-2.
 rules: [0, 1, 2, 3]
-# Close four-vertex loops automatically (freemesh.learn.env); not in the paper.
+# Close four-vertex loops automatically (freemesh.learn.env); not in the paper's text.
 auto_close: true
 # Which: every valid four-loop, eq. 18 rewarded; last: the front's last, unrewarded (authors').
 closure: every

@@ -86,11 +86,11 @@ class A2CConfig:
     max_steps: int = 200  #: T of Algorithm 1: steps (valid or not) per episode (patience: a cap)
     #: Invalid steps in a row that end an episode (the authors' env: 100); None: max_steps only.
     patience: int | None = None
-    #: Also learn the rule type (4 logits); the paper's agent places a point only (rule 0).
+    #: Also learn the rule type (4 logits); without it the agent places a point only (rule 0).
     rule_head: bool = True
-    #: The rules the rule head may choose (the others get probability 0); the paper's: 0-2.
+    #: The rules the rule head may choose (the others get probability 0); Fig. 11's: 0-2.
     rules: tuple[int, ...] = (0, 1, 2, 3)
-    #: Close four-vertex loops automatically (freemesh.learn.env); not in the paper.
+    #: Close four-vertex loops automatically (freemesh.learn.env); not in the paper's text.
     auto_close: bool = True
     #: Which: every valid four-loop, eq. 18 rewarded; last: the front's last, unrewarded (authors').
     closure: Literal["every", "last"] = "every"
