@@ -61,7 +61,7 @@ fnn:
   seed: 0
   threads: 2
 evolve:
-  rounds: 3
+  rounds: 5
   search: best
   samples: evolved
   max_samples: 400000
@@ -220,4 +220,10 @@ evolve_rounds:
   r3:
     round: 3
     prev: data/evolve/r2
-final_round: r3
+  r4:
+    round: 4
+    prev: data/evolve/r3
+  r5:
+    round: 5
+    prev: data/evolve/r4
+final_round: r5

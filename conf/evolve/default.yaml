@@ -1,7 +1,7 @@
 # The defaults of freemesh.learn.evolve.EvolveConfig, written by
 # `python -m freemesh.pipeline.config --write-conf`: change them there, not here.
 # self-evolution rounds (Table 6 shows four)
-rounds: 3
+rounds: 5
 # Mesher mode while evolving: "best" (search-improved) or "first" (the policy alone).
 search: best
 # "cumulative": train on all samples so far (capped); "evolved": on the evolution

@@ -50,7 +50,7 @@ from freemesh.learn.fnn import FNNConfig, sample_origins, train_fnn
 
 @dataclass(frozen=True)
 class EvolveConfig:
-    rounds: int = 3  #: self-evolution rounds (Table 6 shows four)
+    rounds: int = 5  #: self-evolution rounds (Table 6 shows four)
     #: Mesher mode while evolving: "best" (search-improved) or "first" (the policy alone).
     search: Literal["best", "first"] = "best"
     #: "cumulative": train on all samples so far (capped); "evolved": on the evolution
