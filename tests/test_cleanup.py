@@ -189,12 +189,12 @@ def test_clean_up_keeps_every_invariant_on_random_split_grids(case):
     [
         # singularity and cost before, then after, on one pass of the shipped policy
         # (they change when a new policy ships: its meshes are what the clean-up is given)
-        ("bracket", (11, 32, 6, 16)),
-        ("plate_hole", (21, 61, 7, 20)),
+        ("bracket", (9, 28, 5, 12)),
+        ("plate_hole", (16, 44, 7, 20)),
         ("pentagon", (7, 14, 3, 6)),
         ("bottleneck", (0, 0, 0, 0)),
-        ("wedge", (4, 8, 2, 4)),
-        ("uneven", (9, 24, 5, 12)),
+        ("wedge", (4, 12, 3, 8)),
+        ("uneven", (14, 32, 4, 8)),
     ],
 )
 def test_golden_counts_with_the_shipped_policy(name, golden):

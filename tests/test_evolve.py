@@ -56,7 +56,9 @@ def test_one_round_grows_the_samples_and_reports_table6(start):
 def test_the_paper_round_trains_the_same_network_on_the_last_meshing_only(start):
     policy, samples, extraction = start
     domains = [parse_domain(grid_rectangle(8, 4).tolist(), "rect")]
-    cfg = EvolveConfig(samples="previous", warm_start=True, search="first", partial_meshes=True)
+    cfg = EvolveConfig(
+        samples="previous", warm_start=True, search="first", partial_meshes=True, teacher="mesher"
+    )
     mesher = MesherConfig(fallback="plain", cleanup=False)
     few = replace(extraction, min_elements=3, threshold=0.4)  # a poor policy, a partial mesh
     new_policy, trained_on, record = evolve_round(
@@ -117,8 +119,9 @@ def test_evolution_meshes_refined_and_random_domains_and_extracts_a_capped_choic
     from freemesh.learn.evolve import evolution_domains
 
     cfg = EvolveConfig(
-        domains=(str(DOMAINS / "pentagon.json"),), refine=(1, 2), random_domains=2, max_elements=40
-    )
+        domains=(str(DOMAINS / "pentagon.json"),), refine=(1, 2), random_domains=2,
+        max_elements=40, teacher="cleaned",
+    )  # fmt: skip
     domains = evolution_domains(cfg)
     assert [d.name for d in domains][:2] == ["pentagon", "pentagon-x2"]
     assert domains[1].n_boundary_edges == 2 * domains[0].n_boundary_edges

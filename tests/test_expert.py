@@ -53,13 +53,11 @@ def test_the_target_is_the_cut_in_the_policy_frame(recorded):
     for c in choices:
         five = c.state[:10].reshape(5, 2)
         np.testing.assert_allclose(five[2:4], [[0, 0], [1, 0]], atol=1e-9)
-        quad = {
-            Rule.ADD_VERTEX: lambda: [five[1], five[2], five[3], c.point],
-            Rule.CLOSE_RIGHT: lambda: [five[1], five[2], five[3], five[4]],
-            Rule.CLOSE_LEFT: lambda: [five[0], five[1], five[2], five[3]],
-        }.get(Rule(c.rule))
-        if quad is not None:  # rule 3's fourth corner may snap to a front vertex: not rebuilt
-            assert quad_quality(np.array(quad(), float)) == pytest.approx(c.quality, abs=1e-9)
+        # rules 0-2 rebuilt (rule 3's fourth corner may snap to a front vertex)
+        corners = {0: (1, 2, 3, None), 1: (1, 2, 3, 4), 2: (0, 1, 2, 3)}.get(c.rule)
+        if corners is not None:
+            quad = np.array([c.point if j is None else five[j] for j in corners], float)
+            assert quad_quality(quad) == pytest.approx(c.quality, abs=1e-9)
         if c.rule == Rule.CLOSE_RIGHT:
             np.testing.assert_allclose(c.point, five[4], atol=1e-9)
         if c.rule == Rule.CLOSE_LEFT:

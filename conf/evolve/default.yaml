@@ -46,8 +46,9 @@ refine: [1, 2, 4]
 # uneven spacing) meshed besides, and the seed they are drawn from.
 random_domains: 12
 random_seed: 0
-# Good elements extracted from per round at most, a seeded choice over all its meshes
-# (extraction costs per element; the sample cap keeps a few thousand anyway). None: all.
+# Good elements extracted from per round at most (teachers "cleaned" and "mesher"), a
+# seeded choice over all its meshes (extraction costs per element; the sample cap keeps a
+# few thousand anyway). None: all.
 max_elements: 3000
 validation_domains:
 - domains/val_blob.json

@@ -523,6 +523,7 @@ def _plain_step(front: Front, policy, cfg: MesherConfig, stats: MeshingStats, si
                     stats.first_choice += 1
                 else:
                     stats.fallbacks += 1
+                vertex_search.observe_choice(stats, cand, s, frame)
                 return cand
     return None
 

@@ -81,7 +81,7 @@ def at_vertex(
         best = _candidate(front, v, quads[c], info[c]) if c >= 0 else None
         if best is None and dead is not None:
             dead.mark(front, v, floor <= 0.0, frame.scale, point)
-        _observe_choice(stats, best, s, frame)
+        observe_choice(stats, best, s, frame)
         # "First choice" here: the best is the policy's own proposal.
         return best, best is not None and c == 0
     best, best_r = None, -1.0
@@ -93,13 +93,13 @@ def at_vertex(
             continue
         r = float(rewards[c])
         if cfg.choose == "first" and r >= floor:
-            _observe_choice(stats, cand, s, frame)
+            observe_choice(stats, cand, s, frame)
             return cand, c == 0
         if r >= floor and r > best_r:
             best, best_r = cand, r
     if best is None and dead is not None:
         dead.mark(front, v, floor <= 0.0, frame.scale, point)
-    _observe_choice(stats, best, s, frame)
+    observe_choice(stats, best, s, frame)
     return best, False
 
 
@@ -108,7 +108,7 @@ def at_vertex(
 OUTPUT_CORNER = {Rule.ADD_VERTEX: 3, Rule.CLOSE_RIGHT: 3, Rule.CLOSE_LEFT: 0, Rule.ADD_TWO: 2}
 
 
-def _observe_choice(stats, cand: Candidate | None, s: np.ndarray, frame) -> None:
+def observe_choice(stats, cand: Candidate | None, s: np.ndarray, frame) -> None:
     """Keep what the policy saw and what it should have proposed, when the mesher records
     its choices (``stats.choices``); the mesher files it if ``cand`` is the one cut."""
     if cand is None or getattr(stats, "choices", None) is None:

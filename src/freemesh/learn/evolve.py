@@ -80,8 +80,9 @@ class EvolveConfig:
     #: uneven spacing) meshed besides, and the seed they are drawn from.
     random_domains: int = 12
     random_seed: int = 0
-    #: Good elements extracted from per round at most, a seeded choice over all its meshes
-    #: (extraction costs per element; the sample cap keeps a few thousand anyway). None: all.
+    #: Good elements extracted from per round at most (teachers "cleaned" and "mesher"), a
+    #: seeded choice over all its meshes (extraction costs per element; the sample cap keeps a
+    #: few thousand anyway). None: all.
     max_elements: int | None = 3000
     validation_domains: tuple[str, ...] = VALIDATION_DOMAINS
 
