@@ -188,8 +188,10 @@ class MeshingStats:
     checks: int = 0
     budget: int = 0
     rule_counts: dict[int, int] = field(default_factory=lambda: {int(r): 0 for r in Rule})
-    #: With a list: the search's choices as the front keeps them (:class:`Choice`, one per
-    #: element the policy's search cut, taken back with the element when it is undone).
+    #: With a list: the search's kept choices (:class:`Choice`, one per element the search
+    #: cut, taken back when backtracking undoes the element; a cut whose quad a closure later
+    #: gives back, :func:`~freemesh.extraction.closures.absorb_around_loop`, stays: it was
+    #: still the search's choice in the state it saw).
     choices: list | None = None
     #: The last candidate :func:`~freemesh.extraction.vertex_search.at_vertex` returned, with
     #: what the policy saw there (kept only while ``choices`` is a list).
