@@ -16,6 +16,7 @@ from freemesh.assess.evaluation import (
     evaluate_domains,
     learning_gain,
 )
+from freemesh.assess.evaluation import ablation as evaluation_ablation
 from freemesh.assess.report import write_report
 from freemesh.extraction.baseline_policies import (
     BASELINE_POLICIES,
@@ -115,6 +116,8 @@ def test_the_evaluations_ablation_rows_on_a_small_domain(tmp_path):
     assert again.iloc[0]["quads"] == base.iloc[2]["quads"]  # seeded: the same mesh
     shipped = rows[rows["method"] == "freemesh"]
     ablation = {n: learning_gain(shipped, base[base["method"] == n]) for n in BASELINE_POLICIES}
+    # the evaluation's one call gives the same
+    assert evaluation_ablation([path], SHIPPED, rows, BASELINE_POLICIES) == ablation
     for a in ablation.values():
         assert a["both"] == 1 and set(a["gain"]) == set(SEVEN)
     text = write_report(rows, tmp_path / "report.md", ablation=ablation)

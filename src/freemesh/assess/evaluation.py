@@ -189,6 +189,26 @@ def ablation_rows(
     return pd.DataFrame(rows, columns=None if rows else ["domain", "method", "ok", "error"])
 
 
+def ablation(
+    paths: list[Path],
+    policy,
+    rows: pd.DataFrame,
+    names: tuple[str, ...],
+    mesher: MesherConfig | None = None,
+    seed: int = 0,
+) -> dict[str, dict]:
+    """The ablation of :func:`evaluate_domains`' ``rows``: ``paths`` meshed by each non-learned
+    policy of ``names`` (:func:`ablation_rows`, shaped like ``policy``), and per policy its
+    :func:`learning_gain` against the ``freemesh`` rows of the same domains."""
+    base = ablation_rows(paths, policy, names, mesher, seed)
+    stems = {Path(p).stem for p in paths}
+    shipped = rows[(rows["method"] == "freemesh") & rows["domain"].isin(stems)]
+    return {
+        name: learning_gain(shipped, base[base["method"] == name] if len(base) else base)
+        for name in names
+    }
+
+
 def learning_gain(shipped: pd.DataFrame, baseline: pd.DataFrame) -> dict:
     """The ablation of one non-learned policy: ``baseline``'s rows against ``shipped``'s (the
     evaluated policy's ``freemesh`` rows on the same domains).

@@ -16,13 +16,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from freemesh.assess.evaluation import (
-    SEVEN,
-    ablation_rows,
-    averages,
-    evaluate_domains,
-    learning_gain,
-)
+from freemesh.assess.evaluation import SEVEN, averages, evaluate_domains
+from freemesh.assess.evaluation import ablation as gains
 from freemesh.assess.report import write_report
 from freemesh.extraction.policy import MLPPolicy
 from freemesh.io.files import write_csv, write_json
@@ -80,12 +75,7 @@ def main() -> None:
                 pictures[f"{domain} {method}"] = rel
         ablation = {}
         if cfg.ablation and own:  # (the D1-D3 sweeps have no domains of their own)
-            base = ablation_rows(own, policy, cfg.ablation, mesher, cfg.ablation_seed)
-            stems = {p.stem for p in own}
-            shipped = rows[(rows["method"] == "freemesh") & rows["domain"].isin(stems)]
-            for name in cfg.ablation:
-                mine = base[base["method"] == name] if len(base) else base
-                ablation[name] = learning_gain(shipped, mine)
+            ablation = gains(own, policy, rows, tuple(cfg.ablation), mesher, cfg.ablation_seed)
         title = f"FreeMesh evaluation ({chosen.name})"
         write_report(rows, args.out / "report.md", title, pictures, ablation)
         avg = averages(rows)
