@@ -8,9 +8,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
 from shapes import grid_rectangle
 from test_evolve import FNN
+from test_properties import star_polygons, walk_polygons
 
+from freemesh.errors import MeshingError
 from freemesh.extraction.mesher import MesherConfig, mesh_domain
 from freemesh.extraction.policy import load_shipped_policy
 from freemesh.extraction.rules import Rule
@@ -92,3 +95,29 @@ def test_a_search_round_learns_the_choices_and_drops_the_a2c_samples(recorded):
         MesherConfig(),
     )[1]  # fmt: skip
     assert len(kept) == len(a2c) + len(grown)
+
+
+@given(star_polygons() | walk_polygons())
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+def test_recording_on_random_polygons(ring):
+    """On random polygons: recording leaves the mesh as it is, the kept choices are quads of
+    the mesh, each once, in its order (backtracking and absorbs included), and a closing
+    rule's target is the front vertex it closes onto."""
+    domain = parse_domain(ring.tolist(), "random")
+    cfg = MesherConfig(cleanup=False, size_pull=0.0)  # the point in S_t's frame
+    try:
+        plain = mesh_domain(domain, load_shipped_policy(), cfg)
+    except MeshingError:
+        return  # a domain this one call does not finish (the ladder would go on)
+    choices: list = []
+    mesh = mesh_domain(domain, load_shipped_policy(), cfg, choices=choices)
+    np.testing.assert_array_equal(mesh.quads, plain.quads)
+    elements = [c.element for c in choices]
+    assert elements == sorted(set(elements)) and len(choices) <= len(mesh.quads)
+    for c in choices:
+        five = c.state[:10].reshape(5, 2)
+        if c.rule == Rule.CLOSE_RIGHT:
+            np.testing.assert_allclose(c.point, five[4], atol=1e-9)
+        elif c.rule == Rule.CLOSE_LEFT:
+            np.testing.assert_allclose(c.point, five[0], atol=1e-9)
+        assert np.isfinite(c.point).all() and 0.0 < c.quality <= 1.0 + 1e-12

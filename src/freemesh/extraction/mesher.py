@@ -188,10 +188,8 @@ class MeshingStats:
     checks: int = 0
     budget: int = 0
     rule_counts: dict[int, int] = field(default_factory=lambda: {int(r): 0 for r in Rule})
-    #: With a list: the search's kept choices (:class:`Choice`, one per element the search
-    #: cut, taken back when backtracking undoes the element; a cut whose quad a closure later
-    #: gives back, :func:`~freemesh.extraction.closures.absorb_around_loop`, stays: it was
-    #: still the search's choice in the state it saw).
+    #: With a list: every cut the search made, as :class:`Choice` (:func:`mesh_domain` keeps
+    #: those whose quads the mesh still holds).
     choices: list | None = None
     #: The last candidate :func:`~freemesh.extraction.vertex_search.at_vertex` returned, with
     #: what the policy saw there (kept only while ``choices`` is a list).
@@ -210,6 +208,8 @@ class Choice:
     rule: int
     point: np.ndarray
     quality: float
+    #: The element's node ids in the front (which cut it is, while the front changes).
+    nodes: tuple[int, ...] = ()
 
 
 def _ring_offsets(radii: tuple[float, ...], n: int) -> np.ndarray:
@@ -227,7 +227,9 @@ def mesh_domain(
 ) -> Mesh:
     """Mesh ``domain`` with ``policy``; deterministic (``seed`` is recorded, not needed).
     With ``choices`` (a list) the search's kept choices are appended to it (:class:`Choice`;
-    the steps then run in Python, which observes every one)."""
+    the steps then run in Python, which observes every one): one per quad of the mesh the
+    search cut, in the mesh's order, whether it finishes or not; cuts taken back (backtracking)
+    or given back (a closure's absorb) are not kept."""
     cfg = config or MesherConfig()
     if cfg.tolerances.min_area == 0.0:
         # No quad smaller than a tenth of the shortest boundary segment, squared.
@@ -247,11 +249,14 @@ def mesh_domain(
         # A bar on a terminal for domains that take seconds (about 20,000 quads and more).
         expected = expected_quads(front)
         bar = counter(expected, f"meshing {domain.name}", "quad") if expected >= 20_000 else None
+        recorded: list | None = None if choices is None else []
         try:
-            stats = extract_all(front, policy, cfg, sizes, bar, choices)
+            stats = extract_all(front, policy, cfg, sizes, bar, recorded)
         finally:
             if bar is not None:
                 bar.close()
+            if choices is not None:
+                choices.extend(kept_choices(front, recorded))
     except MeshingError as exc:
         nodes, quads = _compact(front.nodes.copy(), _quads(front), front.n_boundary_nodes)
         raise MeshingError(str(exc), partial=Mesh(nodes, quads, meta=meta)) from None
@@ -423,8 +428,6 @@ def extract_all(
             for _ in range(min(depth, len(front.history))):
                 front.undo()
                 last = keys.pop()
-            if choices:
-                choices[:] = [c for c in choices if c.element < len(front.elements)]
             if isinstance(last, step_loop.CompiledCut):
                 last = last.candidate()
             if isinstance(last, Candidate):
@@ -438,17 +441,30 @@ def extract_all(
                 dead.clear()
             continue
         stats.rule_counts[int(cand.rule)] += 1
-        if choices is not None and stats.observed is not None and stats.observed[0] is cand:
-            _, s, rule, point, quality = stats.observed
-            choices.append(Choice(len(front.elements), s, rule, point, quality))
-        stats.observed = None
         keys.append(cand)
         rules.apply(front, cand)
+        if choices is not None and stats.observed is not None and stats.observed[0] is cand:
+            _, s, rule, point, quality = stats.observed
+            nodes = tuple(front.elements[-1])
+            choices.append(Choice(len(front.elements) - 1, s, rule, point, quality, nodes))
+        stats.observed = None
         if dead is not None:
             dead.touch(cand.quad)
         if len(front.elements) > max(bans, default=-1):
             depth = 1
     return stats
+
+
+def kept_choices(front: Front, recorded: list) -> list:
+    """The recorded :class:`Choice` s whose quads ``front`` still holds, in its element order,
+    ``element`` their index there: a quad cut again after its undo is its last record (its new
+    nodes may take the ids of the old ones)."""
+    last = {c.nodes: c for c in recorded}
+    return [
+        replace(last[tuple(q)], element=e)
+        for e, q in enumerate(front.elements)
+        if tuple(q) in last
+    ]
 
 
 def expected_quads(front: Front) -> int:
