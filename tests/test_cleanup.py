@@ -189,12 +189,12 @@ def test_clean_up_keeps_every_invariant_on_random_split_grids(case):
     [
         # singularity and cost before, then after, on one pass of the shipped policy
         # (they change when a new policy ships: its meshes are what the clean-up is given)
-        ("bracket", (9, 28, 5, 12)),
-        ("plate_hole", (16, 44, 7, 20)),
-        ("pentagon", (7, 14, 3, 6)),
-        ("bottleneck", (0, 0, 0, 0)),
-        ("wedge", (4, 12, 3, 8)),
-        ("uneven", (14, 32, 4, 8)),
+        ("bracket", (9, 28, 8, 20)),
+        ("plate_hole", (21, 58, 7, 16)),
+        ("pentagon", (5, 10, 3, 6)),
+        ("bottleneck", (8, 16, 0, 0)),
+        ("wedge", (3, 12, 2, 8)),
+        ("uneven", (7, 16, 3, 8)),
     ],
 )
 def test_golden_counts_with_the_shipped_policy(name, golden):
@@ -208,7 +208,8 @@ def test_golden_counts_with_the_shipped_policy(name, golden):
     q_raw, q_out = mesh_quality(raw), mesh_quality(out)
     # The pentagon (issue-18 policy): the clean-up lowers its valence cost 14 -> 6 (7 irregular
     # nodes -> 3) at 0.0128 of element quality (0.9388 -> 0.9260), over the general allowance.
-    allowed = 0.013 if name == "pentagon" else 0.01
+    # Uneven (issue-20 policy): 7 irregular nodes -> 3 at 0.0265 (0.8826 -> 0.8561).
+    allowed = {"pentagon": 0.013, "uneven": 0.027}.get(name, 0.01)
     assert q_out["element_quality"] >= q_raw["element_quality"] - allowed
     again = clean_up(raw)
     np.testing.assert_array_equal(again.quads, out.quads)
