@@ -158,6 +158,7 @@ stages:
         - src/freemesh/errors.py
         - src/freemesh/extraction/attempts.py
         - src/freemesh/extraction/candidate_kernels.py
+        - src/freemesh/extraction/choices.py
         - src/freemesh/extraction/cleanup.py
         - src/freemesh/extraction/cleanup_kernels.py
         - src/freemesh/extraction/cleanup_search.py
@@ -234,6 +235,7 @@ stages:
       - src/freemesh/extraction/attempts.py
       - src/freemesh/extraction/baseline_policies.py
       - src/freemesh/extraction/candidate_kernels.py
+      - src/freemesh/extraction/choices.py
       - src/freemesh/extraction/cleanup.py
       - src/freemesh/extraction/cleanup_kernels.py
       - src/freemesh/extraction/cleanup_search.py

@@ -1,5 +1,5 @@
 # @package _global_
-# The configuration that trains the shipped policy (35-45 minutes on two cores).
+# The configuration that trains the shipped policy (20-40 minutes on two cores).
 profile: default
 evolve_rounds:
   r1: {round: 1, prev: data/fnn}

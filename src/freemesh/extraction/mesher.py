@@ -50,6 +50,7 @@ import numpy as np
 
 from freemesh.errors import MeshingError
 from freemesh.extraction import closures, rules, step_kernels, step_loop, vertex_search
+from freemesh.extraction.choices import Choice, kept_choices
 from freemesh.extraction.dead_ends import DeadEnds
 from freemesh.extraction.front import Front, Vertex
 from freemesh.extraction.policy import Policy
@@ -188,28 +189,13 @@ class MeshingStats:
     checks: int = 0
     budget: int = 0
     rule_counts: dict[int, int] = field(default_factory=lambda: {int(r): 0 for r in Rule})
-    #: With a list: every cut the search made, as :class:`Choice` (:func:`mesh_domain` keeps
-    #: those whose quads the mesh still holds).
+    #: With a list: every cut the search made, as
+    #: :class:`~freemesh.extraction.choices.Choice` (:func:`mesh_domain` keeps those whose
+    #: quads the mesh still holds).
     choices: list | None = None
     #: The last candidate :func:`~freemesh.extraction.vertex_search.at_vertex` returned, with
     #: what the policy saw there (kept only while ``choices`` is a list).
     observed: tuple | None = None
-
-
-@dataclass(frozen=True)
-class Choice:
-    """One cut chosen by the search: the element's index in the front, ``S_t`` at its
-    reference vertex, the rule, and the rule's output point in the frame the policy's point is
-    read in (eq. 13's, its unit pulled by the size field): what the policy would have had to
-    propose for its own first proposal to be the one cut (expert iteration's target)."""
-
-    element: int
-    state: np.ndarray
-    rule: int
-    point: np.ndarray
-    quality: float
-    #: The element's node ids in the front (which cut it is, while the front changes).
-    nodes: tuple[int, ...] = ()
 
 
 def _ring_offsets(radii: tuple[float, ...], n: int) -> np.ndarray:
@@ -226,10 +212,11 @@ def mesh_domain(
     choices: list | None = None,
 ) -> Mesh:
     """Mesh ``domain`` with ``policy``; deterministic (``seed`` is recorded, not needed).
-    With ``choices`` (a list) the search's kept choices are appended to it (:class:`Choice`;
-    the steps then run in Python, which observes every one): one per quad of the mesh the
-    search cut, in the mesh's order, whether it finishes or not; cuts taken back (backtracking)
-    or given back (a closure's absorb) are not kept."""
+    With ``choices`` (a list) the search's kept choices are appended to it
+    (:class:`~freemesh.extraction.choices.Choice`; the steps then run in Python, which observes
+    every one): one per quad of the mesh the search cut, in the mesh's order, whether it
+    finishes or not; cuts taken back (backtracking) or given back (a closure's absorb) are not
+    kept."""
     cfg = config or MesherConfig()
     if cfg.tolerances.min_area == 0.0:
         # No quad smaller than a tenth of the shortest boundary segment, squared.
@@ -318,7 +305,7 @@ def extract_all(
     """Cut quads off ``front`` until it is empty (the region is full); ``sizes`` is the size
     field the policy's points follow by ``cfg.size_pull``; ``bar`` (tqdm, or None) is moved on
     to the number of quads every 512 steps; ``choices`` (a list, or None) receives the search's
-    kept choices (:class:`Choice`).
+    kept choices (:class:`~freemesh.extraction.choices.Choice`).
 
     When no quad is acceptable anywhere, the last cuts are taken back (1, 2, 4, ... of them, at
     most ``max_backtracks`` times in all) and the choice made at that point is banned there, so
@@ -453,18 +440,6 @@ def extract_all(
         if len(front.elements) > max(bans, default=-1):
             depth = 1
     return stats
-
-
-def kept_choices(front: Front, recorded: list) -> list:
-    """The recorded :class:`Choice` s whose quads ``front`` still holds, in its element order,
-    ``element`` their index there: a quad cut again after its undo is its last record (its new
-    nodes may take the ids of the old ones)."""
-    last = {c.nodes: c for c in recorded}
-    return [
-        replace(last[tuple(q)], element=e)
-        for e, q in enumerate(front.elements)
-        if tuple(q) in last
-    ]
 
 
 def expected_quads(front: Front) -> int:

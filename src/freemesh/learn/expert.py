@@ -8,7 +8,7 @@ then what the search keeps, and the search, started from a better guess, looks f
 after round (:mod:`freemesh.learn.evolve`, ``teacher: search``) the policy moves towards the
 search's choices, and the search towards the score's optimum.
 
-A sample is one kept cut (:class:`freemesh.extraction.mesher.Choice`): ``S_t`` at its reference
+A sample is one kept cut (:class:`freemesh.extraction.choices.Choice`): ``S_t`` at its reference
 vertex (eq. 13's frame), the rule, and the rule's output corner in the frame the mesher read
 the policy's point in (its unit pulled by the size field), the columns of
 :mod:`freemesh.learn.experience`.
